@@ -180,7 +180,7 @@ NEUTRAL_AFTER_S = 0.5
 SENSOR_FAULTS = {
     # name: (faults section, fault end [s], extra measured messages)
     'nan_inf_burst': ({'nonfinite_at_s': 3.0, 'nonfinite_duration_s': 0.3, 'nonfinite_kind': 'mixed'}, 3.3, 0),
-    'frozen_1s': ({'frozen_at_s': 3.0, 'frozen_duration_s': 1.0}, 4.0, 0),
+    'frozen_3s': ({'frozen_at_s': 3.0, 'frozen_duration_s': 3.0}, 6.0, 0),
     'spikes_10sigma': ({'spike_at_s': 3.0, 'spike_window_s': 1.0, 'spike_count': 5}, 4.0, 0),
     'dropout_0.2s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 0.2}, 3.2, 0),
     'dropout_1.5s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 1.5}, 4.5, 0),
@@ -208,7 +208,8 @@ def test_sensor_fault_run_completes_within_limits_and_recovers(name: str, baseli
     if name == 'nan_inf_burst':
         assert st['fault_nonfinite'] == 15
         assert rej.get('rejected.nan', 0) + rej.get('rejected.inf', 0) == 15
-        assert int(filt['held_outputs']) == 15          # each rejected tick answered with the last good pose
+        assert int(filt['invalid_outputs']) == 15       # each rejected tick answered with an all-NaN sample
+        assert int(pred['coasted_outputs']) == 15 and int(pred['empty_paths']) == 0   # < coast_limit_s: coasted
         assert m['deadline_misses'] == 0 and counts['/stewart/leg_command'] == TICKS
     elif name == 'dup_out_of_order_stamps':
         assert st['fault_duplicate'] == 5 and st['fault_out_of_order'] == 5
@@ -229,8 +230,22 @@ def test_sensor_fault_run_completes_within_limits_and_recovers(name: str, baseli
             assert int(ctrl['controller_holds']) > 0 and int(ctrl['controller_neutral_returns']) > 0
             assert st['dropout_commands_applied'] > 0
             _check_neutral_return_speed(run_dir, m, faults['dropout_at_s'], end_s)
-    elif name == 'frozen_1s':
-        assert st['fault_frozen'] == 50
+    elif name == 'frozen_3s':
+        # detected after frozen_after_s (0.2 s = 10 ticks from the window's first sample), rejected
+        # to the end of the freeze; the predictor coasts coast_limit_s (1 s = 50 ticks) after the last
+        # accepted sample, then says 'no forecast'; the controller holds, then returns to neutral
+        cfg = load_config()
+        n_acc = int(round(cfg.filter.frozen_after_s * RATE_HZ))
+        n_coast = int(round(cfg.predictor.coast_limit_s * RATE_HZ))
+        assert st['fault_frozen'] == 150
+        assert rej == {'rejected.frozen': 150 - n_acc}, rej
+        assert int(filt['frozen_episodes']) == 1 and filt['sensor_frozen'] == 'False'
+        assert int(filt['gap_resets']) == 1 and int(pred['gap_resets']) == 1   # re-initialised from fresh data
+        assert int(pred['coasted_outputs']) == n_coast and int(pred['empty_paths']) == 150 - n_acc - n_coast
+        assert int(ctrl['controller_holds']) > 0 and int(ctrl['controller_neutral_returns']) > 0
+        assert m['deadline_misses'] == 0 and counts['/stewart/leg_command'] == TICKS
+        _check_neutral_return_speed(run_dir, m, faults['frozen_at_s'] + cfg.filter.frozen_after_s
+                                    + cfg.predictor.coast_limit_s, end_s)
     elif name == 'spikes_10sigma':
         assert st['fault_spikes'] == 5
     elif name == 'step_bias':

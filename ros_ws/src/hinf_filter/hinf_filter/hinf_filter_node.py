@@ -10,8 +10,19 @@ Input checks (counted by reason on /diagnostics, logged, state untouched):
 * ``out_of_order`` / ``duplicate``: stamp earlier than / equal to the last handled stamp
   (accepted or answered) -> nothing is published;
 * ``nan`` / ``inf`` / ``zero_quaternion``: non-finite position or orientation, or a zero
-  quaternion -> the last good filtered pose is re-published with the rejected message's stamp
-  (so the lockstep chain still answers that tick); nothing if there is no good pose yet.
+  quaternion;
+* ``frozen``: the measurement (all seven pose numbers, bit for bit) has not changed for
+  ``frozen_after_s`` of stamps. A live motion sensor never repeats itself exactly (its noise alone
+  changes the last bits), so this is a stuck sensor or a stale driver buffer. The first
+  ``frozen_after_s`` of a freeze are accepted (the detection latency); the freeze ends with the
+  first changed sample, and the filter re-initialises from fresh data if the freeze lasted longer
+  than ``gap_reset_s``.
+
+An invalid sample (the last three reasons) is answered, so the lockstep tick still completes, with
+an explicit *no valid measurement* sample: the input's stamp and frame, every pose number NaN
+(the REP 117 convention for an invalid reading). The predictor then coasts on its model and the
+controller holds once the predictor gives up (see wave_predictor.nodes); nobody downstream mistakes
+a held value for a measurement. While the sensor is frozen /diagnostics is at ERROR level.
 
 Parameters: ``design.*`` (every :class:`~hinf_filter.design.HinfConfig` field, with ranges),
 ``bypass`` (publish the measurement unfiltered; the filter keeps running so it can be switched
@@ -50,6 +61,8 @@ class HinfNodeConfig:
 
     bypass: bool = param(False, doc='publish the measurement unfiltered (experiments)')
     gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises')
+    frozen_after_s: float = param(0.2, 0.0, 60.0, 's',
+                                  'a measurement unchanged (bit for bit) for this long is a frozen sensor (0 = off)')
 
     def __post_init__(self) -> None:
         validate(self)
@@ -87,10 +100,14 @@ class HinfFilterNode(Node):
         self.rejections = Rejections(self)
         self.accepted = 0
         self.published = 0
-        self.held = 0
+        self.invalid_outputs = 0
+        self.frozen_episodes = 0
+        self._frozen_ns = round(self.node_cfg.frozen_after_s * NS)
+        self._raw_prev: tuple[float, ...] | None = None    # previous measurement, for the freeze check
+        self._same_since_ns: int | None = None              # stamp since which it has not changed
+        self._frozen = False
         self._t0_ns: int | None = None
         self._last_ns: int | None = None      # last handled stamp (accepted or answered)
-        self._last_good: PoseStamped | None = None
         self._rej_at_last_diag = 0
         self.pub = self.create_publisher(PoseStamped, DECK_POSE_FILTERED, DATA_QOS)
         self.sub = self.create_subscription(PoseStamped, DECK_POSE_MEASURED, self._on_pose, DATA_QOS)
@@ -109,8 +126,12 @@ class HinfFilterNode(Node):
         t_ns = stamp_to_ns(msg.header.stamp)
         verdict = self.rejections.screen(t_ns, self._last_ns, msg.pose)
         if verdict == 'hold':
-            self._hold(msg, t_ns)
+            self._answer_invalid(msg, t_ns)
         if verdict:
+            return
+        if self._is_frozen(msg, t_ns):
+            self.rejections.reject('frozen', f'measurement unchanged since stamp {self._same_since_ns} ns')
+            self._answer_invalid(msg, t_ns)
             return
         if self._t0_ns is None:
             self._t0_ns = t_ns
@@ -123,20 +144,45 @@ class HinfFilterNode(Node):
         else:
             out.pose = vector_to_pose(with_hrp(v6, hrp))
         self._last_ns = t_ns
-        self._last_good = out
         self.accepted += 1
         self._publish(out)
 
-    def _hold(self, msg: PoseStamped, t_ns: int) -> None:
-        """Answer a rejected (newer) sample with the last good output, re-stamped."""
-        if self._last_good is None:
-            return
+    def _is_frozen(self, msg: PoseStamped, t_ns: int) -> bool:
+        """True while the measurement has been bit-identical for ≥ frozen_after_s (logs the edges)."""
+        if self._frozen_ns <= 0:
+            return False
+        p, o = msg.pose.position, msg.pose.orientation
+        raw = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
+        if raw != self._raw_prev or self._same_since_ns is None:
+            if self._frozen:
+                frozen_s = (t_ns - self._same_since_ns) / NS if self._same_since_ns is not None else 0.0
+                self._frozen = False
+                self.get_logger().warning(f'sensor live again after {frozen_s:.2f} s frozen; '
+                                          f'filter re-initialised from fresh data' if frozen_s > self.node_cfg.gap_reset_s
+                                          else f'sensor live again after {frozen_s:.2f} s frozen')
+                self._publish_diagnostics()
+            self._raw_prev = raw
+            self._same_since_ns = t_ns
+            return False
+        if t_ns - self._same_since_ns < self._frozen_ns:
+            return False
+        if not self._frozen:
+            self._frozen = True
+            self.frozen_episodes += 1
+            self.get_logger().error(f'sensor frozen: measurement unchanged for {(t_ns - self._same_since_ns) / NS:.2f} s '
+                                    f'(frozen_after_s {self.node_cfg.frozen_after_s} s); answering with invalid samples')
+            self._publish_diagnostics()
+        return True
+
+    def _answer_invalid(self, msg: PoseStamped, t_ns: int) -> None:
+        """Answer an invalid (newer) sample with an explicit no-measurement sample: all NaN."""
         out = PoseStamped()
-        out.header.stamp = msg.header.stamp
-        out.header.frame_id = self._last_good.header.frame_id
-        out.pose = self._last_good.pose
+        out.header = msg.header
+        nan = math.nan
+        out.pose.position.x = out.pose.position.y = out.pose.position.z = nan
+        out.pose.orientation.x = out.pose.orientation.y = out.pose.orientation.z = out.pose.orientation.w = nan
         self._last_ns = t_ns
-        self.held += 1
+        self.invalid_outputs += 1
         self._publish(out)
 
     def _publish(self, out: PoseStamped) -> None:
@@ -176,7 +222,8 @@ class HinfFilterNode(Node):
         st = self.bank.stats
         d = self.bank.designs[0]
         vals: dict[str, object] = {
-            'accepted': self.accepted, 'published': self.published, 'held_outputs': self.held,
+            'accepted': self.accepted, 'published': self.published, 'invalid_outputs': self.invalid_outputs,
+            'sensor_frozen': self._frozen, 'frozen_episodes': self.frozen_episodes,
             'rejected_total': self.rejections.total, 'bypass': self.bypass, 'form': self.cfg.form,
             'gamma': f'{d.gamma:.6g}', 'gamma_min': f'{d.gamma_min:.6g}',
             'delay_at_f0_s': f'{max(0.0, d.phase_delay_s):.6f}',
@@ -199,6 +246,8 @@ class HinfFilterNode(Node):
         total = self.rejections.total
         level = 1 if total > self._rej_at_last_diag else 0
         msg = 'rejected inputs in the last period' if level else 'ok'
+        if self._frozen:
+            level, msg = 2, 'sensor frozen: measurement unchanged, answering with invalid samples'
         self._rej_at_last_diag = total
         self.diag.publish(self.diagnostics_values(), level=level, message=msg)
 

@@ -102,6 +102,12 @@ def _sample(k: int) -> tuple[tuple[float, float, float], tuple[float, float, flo
     return xyz, rpy
 
 
+def pose_to_vector_raw(msg: PoseStamped) -> np.ndarray:
+    """The seven pose numbers [x y z qx qy qz qw] as sent (no conversion that could hide a NaN)."""
+    p, o = msg.pose.position, msg.pose.orientation
+    return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+
+
 def _stamp_ns(msg: PoseStamped) -> int:
     return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
@@ -131,17 +137,16 @@ def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
         xyz, rpy = _sample(k)
         h.send(T0_NS + k * DT_NS, xyz, rpy)
         ref.update(k * DT_NS / NS, np.array([xyz[2], rpy[0], rpy[1]]))
-    good = h.out[-1]
     xyz, rpy = _sample(10)
-    # NaN, Inf, zero quaternion at newer stamps: the last good pose, re-stamped
+    # NaN, Inf, zero quaternion at newer stamps: answered with an all-NaN no-measurement sample
     h.send(T0_NS + 10 * DT_NS, (xyz[0], xyz[1], math.nan), rpy)
     h.send(T0_NS + 11 * DT_NS, (math.inf, xyz[1], xyz[2]), rpy)
     h.send(T0_NS + 12 * DT_NS, xyz, rpy, quat=(0.0, 0.0, 0.0, 0.0))
     h.send(T0_NS + 13 * DT_NS, xyz, rpy, quat=(0.0, math.nan, 0.0, 1.0))
-    for i, held in enumerate(h.out[-4:]):
-        assert _stamp_ns(held) == T0_NS + (10 + i) * DT_NS
-        assert held.header.frame_id == good.header.frame_id
-        assert held.pose == good.pose
+    for i, invalid in enumerate(h.out[-4:]):
+        assert _stamp_ns(invalid) == T0_NS + (10 + i) * DT_NS
+        assert invalid.header.frame_id == 'world'
+        assert np.isnan(pose_to_vector_raw(invalid)).all()
     # duplicate and reversed stamps: nothing at all
     n = len(h.out)
     h.send(T0_NS + 13 * DT_NS, xyz, rpy, wait=False)
@@ -155,18 +160,53 @@ def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
     np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
     c = h.node.rejections.counts
     assert (c['nan'], c['inf'], c['zero_quaternion'], c['duplicate'], c['out_of_order']) == (2, 1, 1, 1, 1)
-    assert h.node.held == 4 and h.node.accepted == 11
+    assert h.node.invalid_outputs == 4 and h.node.accepted == 11
     assert h.node.published == len(h.out) == 15
 
 
-def test_rejected_first_sample_publishes_nothing(harness: Callable[..., Harness]) -> None:
+def test_rejected_first_sample_is_answered_as_invalid(harness: Callable[..., Harness]) -> None:
     h = harness()
     xyz, rpy = _sample(0)
-    h.send(T0_NS, (math.nan, 0.0, 0.0), rpy, wait=False)
-    h.settle(0.3)
-    assert h.out == [] and h.node.rejections.counts['nan'] == 1
+    h.send(T0_NS, (math.nan, 0.0, 0.0), rpy)     # lockstep: even the first tick gets its answer
+    assert len(h.out) == 1 and np.isnan(pose_to_vector_raw(h.out[0])).all()
+    assert h.node.rejections.counts['nan'] == 1
     h.send(T0_NS + DT_NS, xyz, rpy)
-    assert len(h.out) == 1
+    assert len(h.out) == 2 and np.isfinite(pose_to_vector_raw(h.out[1])).all()
+
+
+def test_frozen_sensor_is_detected_answered_as_invalid_and_the_filter_restarts(
+        harness: Callable[..., Harness]) -> None:
+    """A measurement repeated bit for bit: accepted for frozen_after_s, then rejected as 'frozen'."""
+    h = harness([Parameter('frozen_after_s', value=0.1), Parameter('gap_reset_s', value=0.5),
+                 Parameter('bypass', value=False)])
+    for k in range(20):
+        h.send(T0_NS + k * DT_NS, *_sample(k))
+    stuck = _sample(19)
+    for k in range(20, 60):                          # 0.8 s frozen at the value of tick 19
+        h.send(T0_NS + k * DT_NS, *stuck)
+    # ticks 20..23 are < 0.1 s after the freeze began at tick 19: accepted; 24..59 rejected
+    assert h.node.accepted == 24
+    assert h.node.rejections.counts['frozen'] == 36 and h.node.frozen_episodes == 1
+    assert h.node.invalid_outputs == 36
+    assert all(np.isnan(pose_to_vector_raw(m)).all() for m in h.out[24:60])
+    assert h.node.diagnostics_values()['sensor_frozen'] is True
+    # live again: the freeze (0.82 s since the last accepted sample) exceeded gap_reset_s, so the
+    # filter restarts from the fresh sample, exactly as a new filter would
+    xyz, rpy = _sample(60)
+    h.send(T0_NS + 60 * DT_NS, xyz, rpy)
+    assert h.node.bank.stats.gap_resets == 1 and h.node.diagnostics_values()['sensor_frozen'] is False
+    fresh = HinfFilterBank(HinfConfig(), gap_reset_s=0.5)
+    exp = fresh.update(0.0, np.array([xyz[2], rpy[0], rpy[1]]))
+    np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
+
+
+def test_a_live_sensor_is_never_frozen(harness: Callable[..., Harness]) -> None:
+    """Slowly varying but changing values (1e-12 m a tick) are not a freeze."""
+    h = harness([Parameter('frozen_after_s', value=0.05)])
+    xyz, rpy = _sample(0)
+    for k in range(30):
+        h.send(T0_NS + k * DT_NS, (xyz[0], xyz[1], xyz[2] + 1e-12 * k), rpy)
+    assert h.node.accepted == 30 and h.node.rejections.total == 0 and h.node.frozen_episodes == 0
 
 
 def test_gap_reinitialises_the_filter(harness: Callable[..., Harness]) -> None:

@@ -110,6 +110,7 @@ geometry:  # Geometry, limits and masses of the 6-DOF Stewart platform (SI units
 filter:  # H-infinity filter node settings: the design plus node-level switches.
   bypass: true  # forward the measurement unfiltered (false = the paper chain with the H-infinity filter) (allowed true or false)
   gap_reset_s: 0.5  # input gap after which the filter re-initialises (allowed [0.01, 60.0] s)
+  frozen_after_s: 0.2  # a measurement unchanged (bit for bit) this long is a frozen sensor: rejected (0 = off) (allowed [0.0, 60.0] s)
   omega0_from_sea: true  # set design.omega0_rad_s from the run's sea and vessel (allowed true or false)
   design:  # Design parameters of the deck-motion H-infinity filter (one design for heave, roll, pitch).
     form: weighted  # 'weighted' (paper plant + interference/bias weighting) or 'paper' (Eq. 4-9 plant only) (allowed one of 'weighted', 'paper')
@@ -137,6 +138,7 @@ predictor:  # Predictor node settings shared by every predictor, plus each predi
   horizon_s: 1.0  # forecast horizon of the published Path (allowed [0.05, 30.0] s)
   path_dt_s: 0.05  # time step between the Path poses (linear interpolation between them) (allowed [0.001, 1.0] s)
   gap_reset_s: 0.5  # input gap after which the predictor re-initialises (allowed [0.01, 60.0] s)
+  coast_limit_s: 1.0  # on invalid input, forecast open-loop from the model this long, then no forecast (controller holds) (allowed [0.0, 60.0] s)
   fft_kalman:  # Tunables of :class:`FftKalmanPredictor` (defaults tuned on the buoy record and Beaufort 4).
     window_s: 120.0  # ΔT: identification window, last ΔT seconds of each channel (Eq. 10) (allowed [2.0, 1800.0] s)
     min_window_s: 10.0  # data needed before the first identification (shorter window until ΔT fills) (allowed [1.0, 1800.0] s)

@@ -76,6 +76,8 @@ class FilterSection:
     # stays in the chain (input validation, stamps); filter.bypass=false is the paper's chain.
     bypass: bool = param(True, doc='forward the measurement unfiltered (false = the paper chain with the H-infinity filter)')
     gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises')
+    frozen_after_s: float = param(0.2, 0.0, 60.0, 's',
+                                  'a measurement unchanged (bit for bit) this long is a frozen sensor: rejected (0 = off)')
     omega0_from_sea: bool = param(True, doc="set design.omega0_rad_s from the run's sea and vessel")
     design: HinfConfig = section(HinfConfig)
 
@@ -87,6 +89,8 @@ class PredictorSection:
     horizon_s: float = param(1.0, 0.05, 30.0, 's', 'forecast horizon of the published Path')
     path_dt_s: float = param(0.05, 0.001, 1.0, 's', 'time step between the Path poses (linear interpolation between them)')
     gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the predictor re-initialises')
+    coast_limit_s: float = param(1.0, 0.0, 60.0, 's',
+                                 'on invalid input, forecast open-loop from the model this long, then no forecast (controller holds)')
     fft_kalman: FftKalmanConfig = section(FftKalmanConfig)
     ar: ArConfig = section(ArConfig)
     persistence: PersistenceConfig = section(PersistenceConfig)

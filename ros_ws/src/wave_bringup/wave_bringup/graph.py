@@ -86,7 +86,8 @@ def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str =
     for name in ('sea', 'ship', 'sensor', 'actuator', 'world', 'geometry', 'wave_platform', 'faults'):
         sim_params.update(flatten(getattr(cfg, name), name + '.'))
 
-    filt = {'bypass': cfg.filter.bypass, 'gap_reset_s': cfg.filter.gap_reset_s}
+    filt = {'bypass': cfg.filter.bypass, 'gap_reset_s': cfg.filter.gap_reset_s,
+            'frozen_after_s': cfg.filter.frozen_after_s}
     filt.update(flatten(filter_design(cfg), 'design.'))
     if cfg.faults.transport_active:     # issue 9: transport faults on the filter's output
         from wave_sim.faults import fault_times
@@ -96,7 +97,8 @@ def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str =
                      'fault.duration_s': f.transport_duration_s, 'fault.seed': cfg.run.seed + f.seed})
 
     pred = {'horizon_s': cfg.predictor.horizon_s, 'path_dt_s': cfg.predictor.path_dt_s,
-            'gap_reset_s': cfg.predictor.gap_reset_s, 'sample_dt_s': dt}
+            'gap_reset_s': cfg.predictor.gap_reset_s, 'coast_limit_s': cfg.predictor.coast_limit_s,
+            'sample_dt_s': dt}
     pred.update(predictor_params(cfg))
 
     ctrl_cfg = flatten(cfg.controller, 'controller.')

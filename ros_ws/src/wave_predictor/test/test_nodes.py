@@ -172,10 +172,32 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
     assert h.node.accepted == 201 and before.shape == _hrp(path).shape
 
 
-def test_bad_first_sample_publishes_nothing(harness: Callable[..., Harness]) -> None:
+def test_bad_first_sample_is_answered_with_an_empty_path(harness: Callable[..., Harness]) -> None:
     h = harness('persistence')
-    h.send(T0_NS, (0.0, 0.0, float('nan')), (0.0, 0.0, 0.0), expect=False)
-    assert h.node.rejections.counts['nan'] == 1 and h.node.published == 0
+    path = h.send(T0_NS, (0.0, 0.0, float('nan')), (0.0, 0.0, 0.0))     # lockstep: answered, no forecast
+    assert path is not None and path.poses == [] and _ns(path.header.stamp) == T0_NS
+    assert h.node.rejections.counts['nan'] == 1 and h.node.empty_paths == 1
+
+
+def test_invalid_input_coasts_on_the_model_then_gives_up_with_empty_paths(
+        harness: Callable[..., Harness]) -> None:
+    """All-NaN samples (the filter's answer to a frozen or invalid sensor): open-loop forecasts for
+    coast_limit_s after the last good sample, then empty Paths; a good sample ends the outage."""
+    h = harness('ar', [Parameter('horizon_s', value=0.2), Parameter('coast_limit_s', value=0.1)])
+    for k in range(200):
+        h.send(T0_NS + k * DT_NS, *_sample(k))
+    t_last = T0_NS + 199 * DT_NS
+    nan3 = (float('nan'),) * 3
+    paths = [h.send(t_last + i * DT_NS, nan3, (0.0, 0.0, 0.0), quat=(float('nan'),) * 4) for i in range(1, 9)]
+    assert all(p is not None and _ns(p.header.stamp) == t_last + (i + 1) * DT_NS for i, p in enumerate(paths))
+    # 1..5 ticks (≤ 0.1 s) after the last good sample: the model's own forecast that far ahead
+    for i, p in enumerate(paths[:5], start=1):
+        expected = h.node.predictor.predict(np.array([i * DT_NS / NS]))[0]
+        np.testing.assert_allclose(_hrp(p)[0], expected, atol=1e-9)
+    assert all(p.poses == [] for p in paths[5:])                       # beyond: no forecast
+    assert h.node.held == 5 and h.node.empty_paths == 3 and h.node.accepted == 200
+    path = h.send(t_last + 9 * DT_NS, *_sample(209))
+    assert path is not None and len(path.poses) > 0 and np.all(np.isfinite(_hrp(path)))
 
 
 def test_gap_reinitialises_and_says_so(harness: Callable[..., Harness]) -> None:

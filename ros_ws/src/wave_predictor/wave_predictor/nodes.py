@@ -14,9 +14,13 @@ Input checks (counted by reason on /diagnostics, logged throttled, predictor sta
 
 * ``out_of_order`` / ``duplicate`` stamp (<= the last handled one): nothing is published (that
   tick was already answered);
-* ``nan`` / ``inf`` / ``zero_quaternion`` with a newer stamp: the Path is re-stamped at that
-  stamp from the current state (the forecast without the bad sample), so the lockstep tick is
-  answered; nothing before the first good sample.
+* ``nan`` / ``inf`` / ``zero_quaternion`` with a newer stamp (the filter answers an invalid or
+  frozen measurement with an all-NaN sample): the predictor *coasts*: the Path at that stamp is
+  the open-loop forecast of the current model from the last good sample, for up to
+  ``coast_limit_s`` after it (a harmonic model keeps following the waves through a short sensor
+  outage). After that, or before the first good sample, the tick is answered with an *empty*
+  Path: no forecast, on which the controller holds and later returns to neutral. Either way
+  the lockstep tick is answered.
 * A gap longer than ``gap_reset_s`` since the last good sample re-initialises the predictor
   (``gap_resets``; said on /diagnostics at once).
 
@@ -101,6 +105,8 @@ class PredictorNode(Node):
         self.accepted = 0
         self.published = 0
         self.held = 0
+        self.empty_paths = 0
+        self._gave_up = False                   # empty Paths are being published for this outage
         self.gap_resets = 0
         self.truth_samples = 0
         self._cost_us = 0.0
@@ -154,19 +160,36 @@ class PredictorNode(Node):
         hrp = self.predictor.predict(self._offsets_s)
         self._cost_us += 0.02 * ((time.perf_counter() - w0) * 1e6 - self._cost_us)
         self._last_ns = self._good_ns = t_ns
+        self._gave_up = False
         self._xy_yaw = np.array([v6[0], v6[1], v6[5]])
         self.accepted += 1
         self._publish(t_ns, hrp)
 
     def _answer_from_state(self, t_ns: int) -> None:
-        """Answer a rejected newer sample: forecast from the current state, re-stamped at t_ns."""
-        if self._good_ns is None or self.predictor.t_last is None:
-            return
-        ahead = (t_ns - self._good_ns) / NS
-        hrp = self.predictor.predict(ahead + self._offsets_s)
+        """Answer a rejected newer sample: coast on the model, or an empty Path (see the module doc)."""
         self._last_ns = t_ns
+        ahead = None if self._good_ns is None else (t_ns - self._good_ns) / NS
+        if ahead is None or self.predictor.t_last is None or ahead > self.cfg.coast_limit_s:
+            self._publish_empty(t_ns)
+            return
+        hrp = self.predictor.predict(ahead + self._offsets_s)
         self.held += 1
         self._publish(t_ns, hrp)
+
+    def _publish_empty(self, t_ns: int) -> None:
+        """An empty Path stamped t_ns: 'no forecast' (the controller holds on it)."""
+        if not self._gave_up:                     # once per outage
+            self._gave_up = True
+            self.get_logger().warning(
+                'no valid input ' + ('yet' if self._good_ns is None else
+                                     f'for more than coast_limit_s {self.cfg.coast_limit_s} s') +
+                ': answering with empty Paths (no forecast)')
+        msg = Path()
+        msg.header.frame_id = FRAME_WORLD
+        ns_to_stamp(t_ns, msg.header.stamp)
+        self.pub.publish(msg)
+        self.empty_paths += 1
+        self.published += 1
 
     def _on_truth(self, msg: PoseStamped) -> None:
         """Oracle only: /deck/pose_true sets the model-offset correction."""
@@ -199,7 +222,8 @@ class PredictorNode(Node):
         st = self.predictor.stats()
         vals: dict[str, object] = {
             'predictor': self.predictor_name, 'healthy': self.predictor.healthy,
-            'accepted': self.accepted, 'published': self.published, 'held_outputs': self.held,
+            'accepted': self.accepted, 'published': self.published, 'coasted_outputs': self.held,
+            'empty_paths': self.empty_paths,
             'rejected_total': self.rejections.total, 'gap_resets': self.gap_resets,
             'horizon_s': self.cfg.horizon_s, 'path_poses': self.cfg.n_poses,
             'cost_us_per_sample': f'{self._cost_us:.1f}',

@@ -9,7 +9,8 @@ Sensor faults are applied by :class:`SensorFaults` inside wave_sim to the *measu
 
 * step bias: from ``bias_at_s`` on, ``bias_heave_m`` / ``bias_angle_deg`` are added;
 * frozen sensor: in ``[frozen_at_s, frozen_at_s + frozen_duration_s)`` the first sample of the
-  window is repeated;
+  window is repeated (wave_sim repeats the whole reading, x, y and yaw too, bit for bit, as a stuck
+  sensor or a stale driver buffer does);
 * spikes: ``spike_count`` ticks drawn without replacement in ``[spike_at_s, spike_at_s +
   spike_window_s)``; each DOF gets ± ``spike_sigma`` × the sensor's white-noise σ (random sign);
 * non-finite burst: in ``[nonfinite_at_s, nonfinite_at_s + nonfinite_duration_s)`` every sample
@@ -215,6 +216,10 @@ class SensorFaults:
                 out.append((max(0, k - self.cfg.stamp_fault_lag_ticks), y.copy()))
                 self.counts['out_of_order'] += 1
         return out
+
+    def is_frozen(self, k: int) -> bool:
+        """True if tick ``k`` is inside the frozen-sensor window."""
+        return k in self.frozen_ticks
 
     def is_dropout(self, k: int) -> bool:
         """True if tick ``k`` publishes no measurement."""

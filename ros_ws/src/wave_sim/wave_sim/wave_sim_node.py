@@ -98,6 +98,7 @@ class WaveSimNode(Node):
         deg = np.radians(1.0)
         sigma = np.array([self.sensor_cfg.noise_heave_m, self.sensor_cfg.noise_angle_deg * deg,
                           self.sensor_cfg.noise_angle_deg * deg])
+        self._frozen_xy_yaw: tuple[np.ndarray, float] | None = None
         self.faults = (SensorFaults(self.fault_cfg, dt_ctrl, sigma, self.sim.seed)
                        if self.fault_cfg.sensor_active else None)
         self.dropout_pending = False            # lockstep: this tick published no measurement
@@ -222,6 +223,10 @@ class WaveSimNode(Node):
     def _publish_faulty(self, meas: np.ndarray, deck_pos: np.ndarray, yaw: float) -> None:
         """Publish /deck/pose_measured through the sensor faults (none, one or two messages)."""
         assert self.faults is not None
+        if self.faults.is_frozen(self.tick):          # a stuck sensor repeats its whole reading
+            if self._frozen_xy_yaw is None:
+                self._frozen_xy_yaw = (deck_pos.copy(), yaw)
+            deck_pos, yaw = self._frozen_xy_yaw
         for k, y in self.faults.apply(self.tick, meas):
             # a non-finite reading has a non-finite orientation too (math.cos(inf) would raise)
             mq = quat_from_rpy(y[1], y[2], yaw) if np.all(np.isfinite(y)) else np.full(4, y[1])
