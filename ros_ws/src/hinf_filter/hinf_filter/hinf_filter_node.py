@@ -45,12 +45,13 @@ from rclpy.parameter import Parameter
 from hinf_filter.design import HinfConfig, design, filter_delay_s
 from hinf_filter.filter import HinfFilterBank
 from wavecomp_common.config import param, validate
-from wavecomp_common.contract import DATA_QOS, DECK_POSE_FILTERED, DECK_POSE_MEASURED
+from wavecomp_common.contract import DECK_POSE_FILTERED, DECK_POSE_MEASURED
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import DOF_NAMES, hrp_of, pose_to_vector, vector_to_pose, with_hrp
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import NS, stamp_to_ns
+from wavecomp_common.transport import QosWatch
 
 DESIGN_PREFIX = 'design.'
 
@@ -109,8 +110,12 @@ class HinfFilterNode(Node):
         self._t0_ns: int | None = None
         self._last_ns: int | None = None      # last handled stamp (accepted or answered)
         self._rej_at_last_diag = 0
-        self.pub = self.create_publisher(PoseStamped, DECK_POSE_FILTERED, DATA_QOS)
-        self.sub = self.create_subscription(PoseStamped, DECK_POSE_MEASURED, self._on_pose, DATA_QOS)
+        self.qos_watch = QosWatch(self)
+        qos = self.qos_watch.qos
+        self.pub = self.create_publisher(PoseStamped, DECK_POSE_FILTERED, qos,
+                                         event_callbacks=self.qos_watch.pub_events(DECK_POSE_FILTERED))
+        self.sub = self.create_subscription(PoseStamped, DECK_POSE_MEASURED, self._on_pose, qos,
+                                            event_callbacks=self.qos_watch.sub_events(DECK_POSE_MEASURED))
         self.diag = DiagnosticsPublisher(self, hardware_id='hinf_filter')
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -225,6 +230,8 @@ class HinfFilterNode(Node):
             'accepted': self.accepted, 'published': self.published, 'invalid_outputs': self.invalid_outputs,
             'sensor_frozen': self._frozen, 'frozen_episodes': self.frozen_episodes,
             'rejected_total': self.rejections.total, 'bypass': self.bypass, 'form': self.cfg.form,
+            'qos_reliability': self.qos_watch.config.qos_reliability,
+            'incompatible_qos': self.qos_watch.incompatible_total,
             'gamma': f'{d.gamma:.6g}', 'gamma_min': f'{d.gamma_min:.6g}',
             'delay_at_f0_s': f'{max(0.0, d.phase_delay_s):.6f}',
             'group_delay_at_f0_s': f'{d.group_delay_s:.4f}',

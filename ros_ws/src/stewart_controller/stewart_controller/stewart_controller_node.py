@@ -36,12 +36,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wavecomp_common.config import ConfigError, param, validate
 from wavecomp_common.contract import (
-    DATA_QOS, DECK_POSE_PREDICTED, FRAME_DECK, FRAME_WORLD, JOINT_STATES, LEG_COMMAND, LEG_NAMES,
+    DECK_POSE_PREDICTED, FRAME_DECK, FRAME_WORLD, JOINT_STATES, LEG_COMMAND, LEG_NAMES,
 )
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import ns_to_s, ns_to_stamp, s_to_ns, stamp_to_ns
+from wavecomp_common.transport import QosWatch
 
 from stewart_controller.compensation import CompensationController, ControllerConfig, LegCommand, sample_trajectory
 from stewart_controller.geometry import StewartGeometry
@@ -98,10 +99,13 @@ class StewartControllerNode(Node):
         self._fk = {'iterations_last': 0, 'iterations_max': 0, 'cond': float('nan'), 'residual_m': float('nan'),
                     'tracking_error_max_m': float('nan'), 'tracking_error_rms_m': float('nan')}
         self._diag_prev: Counter[str] = Counter()
-        self._pub = self.create_publisher(JointTrajectory, LEG_COMMAND, DATA_QOS)
+        self.qos_watch = qw = QosWatch(self)
+        self._pub = self.create_publisher(JointTrajectory, LEG_COMMAND, qw.qos, event_callbacks=qw.pub_events(LEG_COMMAND))
         self._diag = DiagnosticsPublisher(self)
-        self.create_subscription(Path, DECK_POSE_PREDICTED, self._on_path, DATA_QOS)
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, DATA_QOS)
+        self.create_subscription(Path, DECK_POSE_PREDICTED, self._on_path, qw.qos,
+                                 event_callbacks=qw.sub_events(DECK_POSE_PREDICTED))
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, qw.qos,
+                                 event_callbacks=qw.sub_events(JOINT_STATES))
         self._stale_timer = self.create_timer(dt, self._on_stale_timer)
         self.create_timer(self.node_cfg.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
@@ -248,6 +252,8 @@ class StewartControllerNode(Node):
             'control_dt_s': self.node_cfg.control_dt_s,
             'mode': self._last_cmd.mode if self._last_cmd is not None else 'none',
             'rejections': self.rejections.total,
+            'qos_reliability': self.qos_watch.config.qos_reliability,
+            'incompatible_qos': self.qos_watch.incompatible_total,
         }
         for key in ('commands_published', 'stale_timer_commands', 'beyond_horizon', 'before_path',
                     'short_tick_intervals', 'fk_solves', 'fk_singular', 'fk_not_converged'):

@@ -105,6 +105,10 @@ def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str =
     ctrl_cfg.update({f'controller.{k}': v for k, v in lead_time_parts(cfg).items()})
     ctrl = {'control_dt_s': dt, **ctrl_cfg, **flatten(cfg.geometry, 'geometry.')}
 
+    qos = {'qos_reliability': cfg.run.qos_reliability}
+    for params in (sim_params, filt, pred, ctrl):
+        params.update(qos)
+
     specs = []
     if cfg.run.record:
         rec = {'output_dir': str(run_dir) if run_dir else '.', 'bag_name': run_id,

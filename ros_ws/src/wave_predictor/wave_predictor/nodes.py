@@ -45,12 +45,13 @@ from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 
 from wavecomp_common.config import ConfigError
-from wavecomp_common.contract import DATA_QOS, DECK_POSE_FILTERED, DECK_POSE_PREDICTED, DECK_POSE_TRUE, FRAME_WORLD
+from wavecomp_common.contract import DECK_POSE_FILTERED, DECK_POSE_PREDICTED, DECK_POSE_TRUE, FRAME_WORLD
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import DOF_NAMES, hrp_of, pose_defect, pose_to_vector
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
+from wavecomp_common.transport import QosWatch
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.registry import PREDICTORS, OracleSeed, PredictorNodeConfig, make_predictor
@@ -116,10 +117,14 @@ class PredictorNode(Node):
         self._rej_at_last_diag = 0
         self._event = ''
 
-        self.pub = self.create_publisher(Path, DECK_POSE_PREDICTED, DATA_QOS)
-        self.sub = self.create_subscription(PoseStamped, DECK_POSE_FILTERED, self._on_pose, DATA_QOS)
+        self.qos_watch = QosWatch(self)
+        qw, qos = self.qos_watch, self.qos_watch.qos
+        self.pub = self.create_publisher(Path, DECK_POSE_PREDICTED, qos, event_callbacks=qw.pub_events(DECK_POSE_PREDICTED))
+        self.sub = self.create_subscription(PoseStamped, DECK_POSE_FILTERED, self._on_pose, qos,
+                                            event_callbacks=qw.sub_events(DECK_POSE_FILTERED))
         if predictor == 'oracle':
-            self.sub_true = self.create_subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth, DATA_QOS)
+            self.sub_true = self.create_subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth, qos,
+                                                     event_callbacks=qw.sub_events(DECK_POSE_TRUE))
         self.diag = DiagnosticsPublisher(self, hardware_id=NODE_NAME)
         self.diag_timer = self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         label = ' [ORACLE: simulation only, reads the future from the seed]' if predictor == 'oracle' else ''
@@ -225,6 +230,8 @@ class PredictorNode(Node):
             'accepted': self.accepted, 'published': self.published, 'coasted_outputs': self.held,
             'empty_paths': self.empty_paths,
             'rejected_total': self.rejections.total, 'gap_resets': self.gap_resets,
+            'qos_reliability': self.qos_watch.config.qos_reliability,
+            'incompatible_qos': self.qos_watch.incompatible_total,
             'horizon_s': self.cfg.horizon_s, 'path_poses': self.cfg.n_poses,
             'cost_us_per_sample': f'{self._cost_us:.1f}',
         }

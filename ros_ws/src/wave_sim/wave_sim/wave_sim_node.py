@@ -38,6 +38,7 @@ from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import quat_from_rpy, rpy_from_quat
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
+from wavecomp_common.transport import QosWatch
 
 
 class SimError(ConfigError):
@@ -115,14 +116,21 @@ class WaveSimNode(Node):
         self.last_cmd = (self.neutral_lengths.copy(), np.zeros(6))
 
         self.pub_clock = self.create_publisher(Clock, c.CLOCK, c.CLOCK_QOS)
-        self.pub_elev = self.create_publisher(PointStamped, c.WAVE_ELEVATION, c.DATA_QOS)
-        self.pub_true = self.create_publisher(PoseStamped, c.DECK_POSE_TRUE, c.DATA_QOS)
-        self.pub_meas = self.create_publisher(PoseStamped, c.DECK_POSE_MEASURED, c.DATA_QOS)
-        self.pub_joints = self.create_publisher(JointState, c.JOINT_STATES, c.DATA_QOS)
-        self.pub_platform = self.create_publisher(PoseStamped, c.PLATFORM_POSE, c.DATA_QOS)
+        self.qos_watch = qw = QosWatch(self)
+        self.pub_elev = self.create_publisher(PointStamped, c.WAVE_ELEVATION, qw.qos,
+                                              event_callbacks=qw.pub_events(c.WAVE_ELEVATION))
+        self.pub_true = self.create_publisher(PoseStamped, c.DECK_POSE_TRUE, qw.qos,
+                                              event_callbacks=qw.pub_events(c.DECK_POSE_TRUE))
+        self.pub_meas = self.create_publisher(PoseStamped, c.DECK_POSE_MEASURED, qw.qos,
+                                              event_callbacks=qw.pub_events(c.DECK_POSE_MEASURED))
+        self.pub_joints = self.create_publisher(JointState, c.JOINT_STATES, qw.qos,
+                                                event_callbacks=qw.pub_events(c.JOINT_STATES))
+        self.pub_platform = self.create_publisher(PoseStamped, c.PLATFORM_POSE, qw.qos,
+                                                  event_callbacks=qw.pub_events(c.PLATFORM_POSE))
         self.diag = DiagnosticsPublisher(self, 'wave_sim')
         self.rejections = Rejections(self)
-        self.create_subscription(JointTrajectory, c.LEG_COMMAND, self._on_command, c.DATA_QOS)
+        self.create_subscription(JointTrajectory, c.LEG_COMMAND, self._on_command, qw.qos,
+                                 event_callbacks=qw.sub_events(c.LEG_COMMAND))
         self.create_service(Trigger, '~/start', self._on_start)
 
         self.tick = 0
@@ -337,6 +345,7 @@ class WaveSimNode(Node):
         out: dict[str, object] = {
             'sim_time_s': self.t_ns / NS, 'ticks': self.tick, 'deadline_misses': self.misses,
             'commands_rejected': self.rejections.total,
+            'incompatible_qos': self.qos_watch.incompatible_total,
             'latency_p50_ms': 1e3 * float(np.percentile(lat, 50)),
             'latency_p99_ms': 1e3 * float(np.percentile(lat, 99)),
             'latency_max_ms': 1e3 * float(lat.max()),

@@ -1,0 +1,87 @@
+"""QoS of the data topics as a node parameter, and incompatible-QoS events made visible.
+
+Every chain node (wave_sim, hinf_filter, the predictor, stewart_controller) declares
+``qos_reliability`` (``reliable`` by default, or ``best_effort``) and creates its data-topic
+endpoints with :func:`data_qos`. The orchestrator sets the same value on every node from
+``run.qos_reliability``; the recorder adapts to whatever the publishers offer (as rosbag2 does).
+
+A reliable subscription never matches a best-effort publisher (DDS request/offer rule), so a
+mixed graph silently exchanges nothing. :class:`QosWatch` turns that into a logged error naming
+the topic and the policy, counted as ``incompatible_qos`` on the node's /diagnostics.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.qos import QoSPolicyKind, QoSProfile, ReliabilityPolicy
+
+from wavecomp_common.config import param, validate
+from wavecomp_common.contract import DATA_QOS
+from wavecomp_common.ros_params import declare_config
+
+RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}
+
+
+@dataclass(frozen=True)
+class TransportConfig:
+    """The node parameter that selects the data topics' QoS reliability."""
+
+    qos_reliability: str = param('reliable', choices=tuple(RELIABILITY),
+                                 doc='QoS reliability of the data topics (every node of a run must agree)')
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def data_qos(reliability: str = 'reliable') -> QoSProfile:
+    """The data-topic profile (contract.DATA_QOS) with the given reliability."""
+    return replace_reliability(DATA_QOS, RELIABILITY[reliability])
+
+
+def replace_reliability(profile: QoSProfile, reliability: ReliabilityPolicy) -> QoSProfile:
+    """A copy of ``profile`` with another reliability policy."""
+    return QoSProfile(history=profile.history, depth=profile.depth, reliability=reliability,
+                      durability=profile.durability)
+
+
+class QosWatch:
+    """Declares ``qos_reliability`` on ``node`` and hands out endpoint settings that report
+    incompatible-QoS events (logged once per topic, counted in :attr:`counts`)."""
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self.config: TransportConfig = declare_config(node, TransportConfig)
+        self.qos = data_qos(self.config.qos_reliability)
+        self.counts: Counter[str] = Counter()
+
+    def _report(self, side: str, topic: str, info: Any) -> None:
+        try:
+            policy = QoSPolicyKind(info.last_policy_kind).name.lower()
+        except ValueError:
+            policy = str(info.last_policy_kind)
+        self.counts[topic] += 1
+        if self.counts[topic] == 1:
+            peer = 'publisher' if side == 'subscription' else 'subscription'
+            self._node.get_logger().error(
+                f'incompatible QoS on {topic}: this {side} ({self.config.qos_reliability}) cannot match a '
+                f'{peer} (policy {policy}); no data flows. Every node of a run needs the same '
+                f'qos_reliability (run.qos_reliability)')
+
+    def sub_events(self, topic: str) -> SubscriptionEventCallbacks:
+        """event_callbacks for create_subscription(topic, ...)."""
+        return SubscriptionEventCallbacks(incompatible_qos=lambda info: self._report('subscription', topic, info))
+
+    def pub_events(self, topic: str) -> PublisherEventCallbacks:
+        """event_callbacks for create_publisher(topic, ...)."""
+        return PublisherEventCallbacks(incompatible_qos=lambda info: self._report('publisher', topic, info))
+
+    @property
+    def incompatible_total(self) -> int:
+        return sum(self.counts.values())
+
+
+__all__ = ['RELIABILITY', 'QosWatch', 'TransportConfig', 'data_qos', 'replace_reliability']
