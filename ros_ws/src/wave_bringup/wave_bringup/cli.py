@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -92,7 +93,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         print(f'wavecomp: configuration error: {exc}', file=sys.stderr)
         return 2
-    result = run_experiment(cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet)
+    prefix: dict[str, list[str]] = {}
+    for item in args.launch_prefix or []:
+        role, sep, command = item.partition('=')
+        if not sep or not command.strip():
+            print(f'wavecomp: --launch-prefix {item!r}: expected ROLE=COMMAND, e.g. '
+                  f'wave_sim="ip netns exec host_a"', file=sys.stderr)
+            return 2
+        prefix[role.strip()] = shlex.split(command)
+    from wave_bringup.orchestrator import OrchestratorError, check_launch_prefix
+    try:
+        check_launch_prefix(prefix)
+    except OrchestratorError as exc:
+        print(f'wavecomp: {exc}', file=sys.stderr)
+        return 2
+    result = run_experiment(cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet,
+                            launch_prefix=prefix)
     return int(result.get('exit_code', 1))
 
 
@@ -154,6 +170,10 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument('--no-record', action='store_true', help='do not record a bag')
     r.add_argument('--no-report', action='store_true', help='do not render the report')
     r.add_argument('--quiet', action='store_true', help='no progress bar')
+    r.add_argument('--launch-prefix', action='append', metavar='ROLE=COMMAND',
+                   help='run one node under a command that execs it, like ROS launch-prefix; roles: recorder, '
+                        'wave_sim, hinf_filter, predictor, stewart_controller. E.g. wave_sim="ip netns exec '
+                        'host_a" puts the simulator on another (network-namespace) host; see docs/multihost.md')
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser('config', help='print the resolved configuration (validated)')

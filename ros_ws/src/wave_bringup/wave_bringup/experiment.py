@@ -15,13 +15,16 @@ from wave_bringup.series import load_series
 
 def run_experiment(cfg: ExperimentConfig, out_dir: Path, run_id: str | None = None,
                    progress: bool = True, quiet: bool = False,
-                   extra_env: dict[str, str] | None = None) -> dict[str, Any]:
+                   extra_env: dict[str, str] | None = None,
+                   launch_prefix: dict[str, list[str]] | None = None) -> dict[str, Any]:
     """Run ``cfg`` as a multi-process graph; returns the metrics dict with ``exit_code``.
 
     ``exit_code`` is 0 on success, 1 if a node died or would not start (``fault`` says which,
-    in one line), 3 if the run finished but the scoring failed.
+    in one line), 3 if the run finished but the scoring failed. ``launch_prefix`` maps a node role
+    to a command that execs the node (e.g. ``['ip', 'netns', 'exec', 'host_a']``).
     """
-    orch = Orchestrator(cfg, out_dir, run_id=run_id, progress=progress, extra_env=extra_env)
+    orch = Orchestrator(cfg, out_dir, run_id=run_id, progress=progress, extra_env=extra_env,
+                        launch_prefix=launch_prefix)
     say = (lambda *_a: None) if quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     say(f'wavecomp: run {orch.run_id} on ROS_DOMAIN_ID {orch.domain.domain_id} -> {orch.run_dir}')
     metrics: dict[str, Any] = {'run_id': orch.run_id, 'run_dir': str(orch.run_dir)}

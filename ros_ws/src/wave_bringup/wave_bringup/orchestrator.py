@@ -74,6 +74,19 @@ def ros_env(domain_id: int) -> dict[str, str]:
     return env
 
 
+def check_launch_prefix(prefix: dict[str, list[str]]) -> dict[str, list[str]]:
+    """Validate ``{role: argv prefix}``: known roles, non-empty argv."""
+    roles = set(STOP_ORDER)
+    for role, argv in prefix.items():
+        if role not in roles:
+            msg = f'launch prefix: unknown node role {role!r}; allowed: {", ".join(sorted(roles))}'
+            raise OrchestratorError(msg)
+        if not argv or not all(isinstance(a, str) and a for a in argv):
+            msg = f'launch prefix for {role}: expected a command such as "ip netns exec host_a", got {argv!r}'
+            raise OrchestratorError(msg)
+    return {r: list(a) for r, a in prefix.items()}
+
+
 def make_run_id(cfg: ExperimentConfig) -> str:
     """``YYYYmmdd-HHMMSS_<predictor>_<sea>_s<seed>`` (unique per second and settings)."""
     now = _dt.datetime.now().strftime('%Y%m%d-%H%M%S')
@@ -91,13 +104,15 @@ class Orchestrator:
 
     def __init__(self, cfg: ExperimentConfig, out_dir: Path, run_id: str | None = None,
                  domain: DomainLease | None = None, progress: bool = True,
-                 extra_env: dict[str, str] | None = None) -> None:
+                 extra_env: dict[str, str] | None = None,
+                 launch_prefix: dict[str, list[str]] | None = None) -> None:
         self.cfg = cfg
         self.run_id = run_id or make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
         self.domain = domain or lease_domain()
         self.progress = progress
         self.extra_env = extra_env or {}
+        self.launch_prefix = check_launch_prefix(launch_prefix or {})
         self.procs: dict[str, NodeProcess] = {}
         self.result: dict[str, Any] = {}
         self.fault: str | None = None
@@ -120,8 +135,10 @@ class Orchestrator:
     def start_node(self, spec: NodeSpec) -> NodeProcess:
         log_path = self.run_dir / 'logs' / f'{spec.role}.log'
         log_file = open(log_path, 'ab')  # noqa: SIM115 - closed in stop()
-        cmd = [sys.executable, '-m', spec.module, *spec.args, '--ros-args',
-               '--params-file', str(self.run_dir / 'params' / f'{spec.role}.yaml')]
+        # a launch prefix (ROS launch's ``launch-prefix``) must exec the command in the same process
+        # (``ip netns exec NS``, ``taskset -c 1``, ``nice``), so the pid signalled is the node's
+        cmd = [*self.launch_prefix.get(spec.role, []), sys.executable, '-m', spec.module, *spec.args,
+               '--ros-args', '--params-file', str(self.run_dir / 'params' / f'{spec.role}.yaml')]
         env = ros_env(self.domain.domain_id)
         env.update(self.extra_env)
         proc = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, env=env,
