@@ -35,6 +35,8 @@ from wave_bringup.graph import STOP_ORDER, NodeSpec, lead_time_parts, node_specs
 
 #: wall time the graph must stay complete before the first tick [s] (DDS matching, see _wait_graph)
 SETTLE_S = 1.0
+#: wall period of the usage.csv samples (CPU, RSS per node) [s]
+USAGE_PERIOD_S = 10.0
 
 
 class OrchestratorError(RuntimeError):
@@ -116,6 +118,7 @@ class Orchestrator:
         self.procs: dict[str, NodeProcess] = {}
         self.result: dict[str, Any] = {}
         self.fault: str | None = None
+        self._t_follow = time.monotonic()
 
     # ---- set-up --------------------------------------------------------------------------
     def prepare(self) -> list[NodeSpec]:
@@ -218,14 +221,31 @@ class Orchestrator:
         self.result['fault_injected'] = {'kind': 'SIGKILL', 'role': f.kill_role, 'kill_at_s': at_s,
                                          'sim_time_s': sim_time_s, 'monotonic': time.monotonic()}
 
+    def _sample_usage(self, sim_time_s: float) -> None:
+        """Append one row per node to ``usage.csv``: wall and sim time, CPU time, RSS now and peak."""
+        path = self.run_dir / 'usage.csv'
+        new = not path.exists()
+        wall = time.monotonic() - self._t_follow
+        with open(path, 'a') as f:
+            if new:
+                f.write('wall_s,sim_s,role,cpu_s,rss_mib,peak_rss_mib\n')
+            for role, u in self.process_usage().items():
+                f.write(f'{wall:.3f},{sim_time_s:.3f},{role},{u["cpu_s"]:.3f},{u["rss_mib"]:.2f},'
+                        f'{u["peak_rss_mib"]:.2f}\n')
+
     def _follow(self, monitor: Any) -> None:
         duration = self.cfg.run.duration_s
         bar = _progress(duration, self.progress)
+        self._t_follow = time.monotonic()
+        next_usage = 0.0
         try:
             last = 0.0
             while not monitor.finished:
                 self._check_alive()
                 self._inject_kill(monitor.sim_time_s)
+                if time.monotonic() >= next_usage:       # memory/CPU timeline (long-run checks)
+                    self._sample_usage(monitor.sim_time_s)
+                    next_usage = time.monotonic() + USAGE_PERIOD_S
                 monitor.spin(0.1)
                 now = min(monitor.sim_time_s, self.cfg.run.duration_s)
                 if bar is not None and now > last:
@@ -237,7 +257,7 @@ class Orchestrator:
 
     # ---- shutdown ------------------------------------------------------------------------
     def process_usage(self) -> dict[str, dict[str, float]]:
-        """CPU time [s] and peak RSS [MiB] of every live node process (from /proc)."""
+        """CPU time [s], RSS and peak RSS [MiB] of every live node process (from /proc)."""
         out: dict[str, dict[str, float]] = {}
         tick = os.sysconf('SC_CLK_TCK')
         for role, p in self.procs.items():
@@ -246,8 +266,10 @@ class Orchestrator:
                 status = Path(f'/proc/{p.proc.pid}/status').read_text()
             except OSError:
                 continue
-            hwm = next((int(line.split()[1]) for line in status.splitlines() if line.startswith('VmHWM:')), 0)
-            out[role] = {'cpu_s': (int(stat[11]) + int(stat[12])) / tick, 'peak_rss_mib': hwm / 1024.0}
+            kib = {line.split(':')[0]: int(line.split()[1]) for line in status.splitlines()
+                   if line.startswith(('VmHWM:', 'VmRSS:'))}
+            out[role] = {'cpu_s': (int(stat[11]) + int(stat[12])) / tick,
+                         'rss_mib': kib.get('VmRSS', 0) / 1024.0, 'peak_rss_mib': kib.get('VmHWM', 0) / 1024.0}
         return out
 
     def stop(self) -> None:
