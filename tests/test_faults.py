@@ -349,3 +349,37 @@ def test_kill9_is_detected_within_1s_and_the_run_stops_safely(role: str, tmp_pat
     _record(f'kill -9 {role}', outcome=f'exit 1, detected in {detected:.2f} s', out_of_limits=0,
             lost=lost, recovery_s=math.nan,
             deadline_misses=None, filter_rejected=None, gap_resets=None, kill_at_s=inj['kill_at_s'])
+
+
+@pytest.mark.multiprocess
+@pytest.mark.parametrize('role', ['hinf_filter', 'predictor'])
+def test_kill9_with_restart_the_run_goes_on_within_limits(role: str, baseline: Path) -> None:
+    """run.restart_dead_nodes: the dead node is restarted, the lockstep sim holds the last command
+    through the gap (counted deadline misses), the controller keeps its limiter state, the run ends
+    normally and metrics.json lists the restart."""
+    out = baseline.parent
+    cfg = _cfg({'kill_role': role, 'kill_at_s': 3.0},
+               run={'restart_dead_nodes': True, 'deadline_timeout_s': 0.5})
+    m = run_experiment(cfg, out, run_id=f'restart_{role}', progress=False, quiet=True)
+    run_dir = out / f'restart_{role}'
+    assert m['exit_code'] == 0, m.get('error')
+    assert [(r['role'], r['exit_code']) for r in m['restarts']] == [(role, -9)]
+    assert m['restarts'][0]['sim_time_s'] >= 3.0
+    assert all(code == 0 for code in m['exit_codes'].values()), m['exit_codes']   # the new process stopped cleanly
+    assert m['legs']['commands_out_of_limits'] == 0
+    assert m['sim_stats']['ticks'] == TICKS
+    counts = _counts(run_dir)
+    for topic in SIM_TOPICS:
+        assert counts[topic] == TICKS, (topic, counts[topic])       # nothing lost from the bag
+    assert 0 < m['deadline_misses'] < TICKS // 4                    # the gap, held by the simulator
+    assert counts['/stewart/leg_command'] >= TICKS - m['deadline_misses']
+    # the restarted node came back and served the rest of the run
+    name = '/wave_predictor' if role == 'predictor' else '/hinf_filter'
+    assert int(_last_diag(run_dir)[name]['accepted']) > 0
+    log = (run_dir / 'logs' / f'{role}.log').read_text()
+    assert 'restart 1 of at most' in log
+    s = load_series(run_dir, use_cache=False)
+    late = s['cmd_t'] > DURATION_S - 2.0                            # the loop is closed again at the end
+    assert late.sum() >= 2.0 * RATE_HZ - 1
+    _record(f'kill -9 {role}, restart_dead_nodes', outcome='restarted, exit 0', out_of_limits=0, lost=0,
+            recovery_s=math.nan, deadline_misses=m['deadline_misses'], filter_rejected=None, gap_resets=None)

@@ -18,6 +18,8 @@ run:  # How the run is executed and scored.
   report: true  # render the HTML report at the end of the run (allowed true or false)
   startup_timeout_s: 60.0  # wall time for the graph to come up (allowed [1.0, 600.0] s)
   stop_timeout_s: 5.0  # wall time per node after SIGINT before escalating (allowed [0.1, 60.0] s)
+  restart_dead_nodes: false  # restart a dead hinf_filter or predictor instead of stopping the run (they re-initialise from fresh data); any other dead node stops it (allowed true or false)
+  max_restarts: 3  # restarts allowed per node with restart_dead_nodes (allowed [0, 100])
 sea:  # Sea state and how the wave field is synthesised (or read from a record).
   preset: beaufort_4  # named sea state (Beaufort/WMO) or custom (allowed one of 'beaufort_0', 'beaufort_1', 'beaufort_2', 'beaufort_3', 'beaufort_4', 'beaufort_5', 'beaufort_6', 'beaufort_7', 'beaufort_8', 'wmo_0', 'wmo_1', 'wmo_2', 'wmo_3', 'wmo_4', 'wmo_5', 'wmo_6', 'custom')
   spectrum: ittc_single  # wave spectrum (ittc_single is the paper Eq. 26) (allowed one of 'ittc_single', 'ittc_two', 'pierson_moskowitz', 'jonswap')

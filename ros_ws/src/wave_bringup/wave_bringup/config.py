@@ -63,6 +63,9 @@ class RunConfig:
     report: bool = param(True, doc='render the HTML report at the end of the run')
     startup_timeout_s: float = param(60.0, 1.0, 600.0, 's', 'wall time for the graph to come up')
     stop_timeout_s: float = param(5.0, 0.1, 60.0, 's', 'wall time per node after SIGINT before escalating')
+    restart_dead_nodes: bool = param(False, doc='restart a dead hinf_filter or predictor instead of stopping the run '
+                                                '(they re-initialise from fresh data); any other dead node stops it')
+    max_restarts: int = param(3, 0, 100, '', 'restarts allowed per node with restart_dead_nodes')
 
     def __post_init__(self) -> None:
         validate(self)

@@ -42,6 +42,8 @@ def run_experiment(cfg: ExperimentConfig, out_dir: Path, run_id: str | None = No
         orch.close()
     if 'fault_injected' in orch.result:      # issue 9: what the orchestrator injected, and when
         metrics['fault_injected'] = orch.result['fault_injected']
+    if orch.result.get('restarts'):          # nodes that died and were restarted (run.restart_dead_nodes)
+        metrics['restarts'] = orch.result['restarts']
     metrics['process_usage'] = res.get('process_usage', {})
     if res.get('recorder_killed'):
         metrics['bag_note'] = (f'recorder was killed: recover the bag with '

@@ -37,6 +37,10 @@ from wave_bringup.graph import STOP_ORDER, NodeSpec, lead_time_parts, node_specs
 SETTLE_S = 1.0
 #: wall period of the usage.csv samples (CPU, RSS per node) [s]
 USAGE_PERIOD_S = 10.0
+#: nodes that may be restarted (run.restart_dead_nodes): they hold no state the plant depends on
+#: and re-initialise from fresh data. Not the controller (its limiter state is what keeps the next
+#: command within the speed/acceleration limits of the last one), the simulator or the recorder.
+RESTARTABLE = ('hinf_filter', 'predictor')
 
 
 class OrchestratorError(RuntimeError):
@@ -174,15 +178,35 @@ class Orchestrator:
         self.result['exit_codes'] = {r: p.returncode for r, p in self.procs.items()}
         return self.result
 
-    def _check_alive(self) -> None:
-        for role, p in self.procs.items():
+    def _check_alive(self, sim_time_s: float | None = None) -> None:
+        for role, p in list(self.procs.items()):
             code = p.proc.poll()
             if code is not None:
                 p.returncode = code
+                if sim_time_s is not None and self._restart(role, p, code, sim_time_s):
+                    continue
                 self.fault = f'node {role} died with exit code {code}'
                 self.result['fault_detected_monotonic'] = time.monotonic()
                 msg = f'{self.fault}; last log lines ({p.log_path}):\n{p.tail()}'
                 raise OrchestratorError(msg)
+
+    def _restart(self, role: str, p: NodeProcess, code: int, sim_time_s: float) -> bool:
+        """Restart a dead node if the config allows it (counted in result['restarts'])."""
+        run = self.cfg.run
+        done = [r for r in self.result.get('restarts', []) if r['role'] == role]
+        if not run.restart_dead_nodes or role not in RESTARTABLE or len(done) >= run.max_restarts:
+            return False
+        p.log_file.close()
+        entry = {'role': role, 'exit_code': code, 'sim_time_s': sim_time_s, 'detected_monotonic': time.monotonic()}
+        self.result.setdefault('restarts', []).append(entry)
+        with open(p.log_path, 'ab') as f:
+            f.write(f'--- wavecomp: {role} died with exit code {code} at sim time {sim_time_s:.2f} s; '
+                    f'restart {len(done) + 1} of at most {run.max_restarts}\n'.encode())
+        if self.progress:
+            print(f'wavecomp: {role} died with exit code {code} at t={sim_time_s:.2f} s: restarting '
+                  f'({len(done) + 1}/{run.max_restarts})', file=sys.stderr, flush=True)
+        self.start_node(p.spec)
+        return True
 
     def _wait_graph(self, monitor: Any, specs: list[NodeSpec]) -> None:
         """Until every node is seen and every contract subscription exists, twice SETTLE_S apart.
@@ -241,7 +265,7 @@ class Orchestrator:
         try:
             last = 0.0
             while not monitor.finished:
-                self._check_alive()
+                self._check_alive(monitor.sim_time_s)
                 self._inject_kill(monitor.sim_time_s)
                 if time.monotonic() >= next_usage:       # memory/CPU timeline (long-run checks)
                     self._sample_usage(monitor.sim_time_s)
