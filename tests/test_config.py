@@ -80,3 +80,79 @@ def test_cli_config_prints_resolved(capsys: pytest.CaptureFixture[str]) -> None:
     assert wavecomp(['config', '--set', 'run.seed=3']) == 0
     out = yaml.safe_load(capsys.readouterr().out)
     assert out['run']['seed'] == 3
+
+
+def _leaves(cls: type, prefix: str = '') -> list[tuple[str, type, dict]]:
+    """(dotted key, type, metadata) of every leaf parameter of a config dataclass."""
+    import dataclasses
+    import typing
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        if f.metadata.get('section'):
+            out += _leaves(hints[f.name], prefix + f.name + '.')
+        else:
+            out.append((prefix + f.name, hints[f.name], dict(f.metadata)))
+    return out
+
+
+def _nest(key: str, value: object) -> dict:
+    d: dict = {}
+    node = d
+    parts = key.split('.')
+    for p in parts[:-1]:
+        node = node.setdefault(p, {})
+    node[parts[-1]] = value
+    return d
+
+
+LEAVES = _leaves(ExperimentConfig)
+
+
+def _out_of_range_cases() -> list[tuple[str, object]]:
+    cases = []
+    for key, _kind, meta in LEAVES:
+        if meta.get('choices'):
+            cases.append((key, 'not_one_of_the_choices'))
+        lo, hi = meta.get('lo'), meta.get('hi')
+        is_int = _kind is int
+        if lo is not None:
+            v = lo - max(1.0, abs(lo))
+            cases.append((key, int(v) if is_int else float(v)))
+        if hi is not None:
+            v = hi + max(1.0, abs(hi))
+            cases.append((key, int(v) if is_int else float(v)))
+    return cases
+
+
+@pytest.mark.parametrize(('key', 'value'), _out_of_range_cases(), ids=lambda x: str(x))
+def test_every_parameter_out_of_range_is_refused_by_name(key: str, value: object) -> None:
+    """Every ranged or enumerated key of the experiment, one step outside its range: refused, named."""
+    with pytest.raises(ConfigError) as err:
+        build_config(_nest(key, value))
+    assert key in str(err.value), str(err.value)
+
+
+def _wrong_type(kind: object) -> object:
+    if kind is bool:
+        return 'yes'
+    if kind in (int, float):
+        return 'twelve'
+    if kind is str:
+        return 12.5
+    return 'not_a_list'               # tuples (lists in YAML)
+
+
+@pytest.mark.parametrize(('key', 'kind'), [(k, t) for k, t, _m in LEAVES], ids=lambda x: str(x))
+def test_every_parameter_of_the_wrong_type_is_refused_by_name(key: str, kind: object) -> None:
+    with pytest.raises(ConfigError) as err:
+        build_config(_nest(key, _wrong_type(kind)))
+    assert key in str(err.value), str(err.value)
+
+
+def test_the_exhaustive_cases_cover_every_key() -> None:
+    """The two tests above see every leaf key of every section (none silently skipped)."""
+    keys = {k for k, _t, _m in LEAVES}
+    assert keys == {k for k, _v in _out_of_range_cases()} | {k for k, t, m in LEAVES if not (
+        m.get('choices') or m.get('lo') is not None or m.get('hi') is not None)}
+    assert len(keys) > 150 and {'run.qos_reliability', 'filter.frozen_after_s', 'faults.kill_role'} <= keys
