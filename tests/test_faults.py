@@ -182,8 +182,9 @@ SENSOR_FAULTS = {
     'nan_inf_burst': ({'nonfinite_at_s': 3.0, 'nonfinite_duration_s': 0.3, 'nonfinite_kind': 'mixed'}, 3.3, 0),
     'frozen_3s': ({'frozen_at_s': 3.0, 'frozen_duration_s': 3.0}, 6.0, 0),
     'spikes_10sigma': ({'spike_at_s': 3.0, 'spike_window_s': 1.0, 'spike_count': 5}, 4.0, 0),
-    'dropout_0.2s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 0.2}, 3.2, 0),
+    'dropout_0.1s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 0.1}, 3.1, 0),     # the range: 0.1-5 s
     'dropout_1.5s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 1.5}, 4.5, 0),
+    'dropout_5s': ({'dropout_at_s': 3.0, 'dropout_duration_s': 5.0}, 8.0, 0),
     'dup_out_of_order_stamps': ({'stamp_fault_at_s': 3.0, 'stamp_fault_count': 10}, 3.2, 10),
     'step_bias': ({'bias_at_s': 3.0, 'bias_heave_m': 0.1, 'bias_angle_deg': 0.5}, 3.0, 0),
 }

@@ -9,6 +9,7 @@ run:  # How the run is executed and scored.
   control_rate_hz: 50.0  # sensor and leg-command tick rate (allowed [1.0, 500.0] Hz)
   warmup_s: 20.0  # convergence time excluded from the metrics (allowed [0.0, 3600.0] s)
   deadline_timeout_s: 2.0  # lockstep: wall time to wait for a command (allowed [0.001, 60.0] s)
+  first_tick_timeout_s: 10.0  # lockstep: wall time to wait for the command of tick 0 (first callbacks are slow) (allowed [0.001, 600.0] s)
   qos_reliability: reliable  # QoS reliability of every data topic (the recorder adapts to it) (allowed one of 'reliable', 'best_effort')
   predictor: fft_kalman  # predictor executable to run (allowed one of 'fft_kalman', 'ar', 'persistence', 'oracle')
   scenario: sea  # 'step' = the paper's Fig. 10 heave step (allowed one of 'sea', 'step')

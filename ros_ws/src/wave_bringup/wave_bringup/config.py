@@ -53,6 +53,8 @@ class RunConfig:
     control_rate_hz: float = param(50.0, 1.0, 500.0, 'Hz', 'sensor and leg-command tick rate')
     warmup_s: float = param(20.0, 0.0, 3600.0, 's', 'convergence time excluded from the metrics')
     deadline_timeout_s: float = param(2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command')
+    first_tick_timeout_s: float = param(10.0, 0.001, 600.0, 's',
+                                        'lockstep: wall time to wait for the command of tick 0 (first callbacks are slow)')
     qos_reliability: str = param('reliable', choices=('reliable', 'best_effort'),
                                  doc='QoS reliability of every data topic (the recorder adapts to it)')
     predictor: str = param('fft_kalman', choices=PREDICTOR_NAMES, doc='predictor executable to run')

@@ -80,7 +80,9 @@ def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str =
     sim_params: dict[str, Any] = {
         'sim.mode': cfg.run.mode, 'sim.control_rate_hz': cfg.run.control_rate_hz,
         'sim.duration_s': cfg.run.duration_s, 'sim.seed': cfg.run.seed,
-        'sim.deadline_timeout_s': cfg.run.deadline_timeout_s, 'sim.scenario': cfg.run.scenario,
+        'sim.deadline_timeout_s': cfg.run.deadline_timeout_s,
+        'sim.first_tick_timeout_s': cfg.run.first_tick_timeout_s,
+        'sim.start_min_readers': 1 + int(cfg.run.record),          # the filter (+ the recorder) 'sim.scenario': cfg.run.scenario,
         'sim.step_height_m': cfg.run.step_height_m, 'sim.step_time_s': cfg.run.step_time_s,
     }
     for name in ('sea', 'ship', 'sensor', 'actuator', 'world', 'geometry', 'wave_platform', 'faults'):
@@ -237,6 +239,7 @@ class InProcessGraph:
         end = time.monotonic() + SETTLE_S
         self._spin_until(lambda: time.monotonic() > end, None)
         self._spin_until(self._matched, 30.0)
+        self._spin_until(lambda: not sim.not_ready(), 30.0)     # the simulator's own matches
         sim.start()
         self._spin_until(lambda: sim.finished, wall_timeout_s)
         wall = time.monotonic() - t0

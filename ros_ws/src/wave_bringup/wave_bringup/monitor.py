@@ -74,21 +74,26 @@ class GraphMonitor:
         return out
 
     def start_sim(self, timeout_s: float) -> None:
-        """Call /wave_sim/start and wait for the answer."""
+        """Call /wave_sim/start until it starts (it answers 'not ready: …' while its own DDS
+        endpoints are still matching); RuntimeError after ``timeout_s``."""
+        end = time.monotonic() + timeout_s
         if not self._start.wait_for_service(timeout_sec=timeout_s):
             msg = f'/wave_sim/start not available after {timeout_s} s'
             raise RuntimeError(msg)
-        fut = self._start.call_async(Trigger.Request())
-        end = time.monotonic() + timeout_s
-        while not fut.done():
-            if time.monotonic() > end:
-                msg = f'/wave_sim/start did not answer within {timeout_s} s'
+        while True:
+            fut = self._start.call_async(Trigger.Request())
+            while not fut.done():
+                if time.monotonic() > end:
+                    msg = f'/wave_sim/start did not answer within {timeout_s} s'
+                    raise RuntimeError(msg)
+                self.executor.spin_once(timeout_sec=0.05)
+            res = fut.result()
+            if res.success:
+                return
+            if not res.message.startswith('not ready') or time.monotonic() > end:
+                msg = f'/wave_sim/start refused: {res.message}'
                 raise RuntimeError(msg)
             self.executor.spin_once(timeout_sec=0.05)
-        res = fut.result()
-        if not res.success:
-            msg = f'/wave_sim/start refused: {res.message}'
-            raise RuntimeError(msg)
 
     def close(self) -> None:
         self.executor.shutdown()

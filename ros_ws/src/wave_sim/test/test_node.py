@@ -34,7 +34,8 @@ class Harness:
         for topic, kind in ((c.CLOCK, Clock), (c.WAVE_ELEVATION, PointStamped), (c.DECK_POSE_TRUE, PoseStamped),
                             (c.DECK_POSE_MEASURED, PoseStamped), (c.JOINT_STATES, JointState),
                             (c.PLATFORM_POSE, PoseStamped), (c.DIAGNOSTICS, DiagnosticArray)):
-            self.probe.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), c.DATA_QOS)
+            qos = {c.CLOCK: c.CLOCK_QOS, c.DIAGNOSTICS: c.DIAG_QOS}.get(topic, c.DATA_QOS)
+            self.probe.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), qos)
         self.cmd_pub = self.probe.create_publisher(JointTrajectory, c.LEG_COMMAND, c.DATA_QOS)
         self.answer = answer
         self.probe.create_subscription(PoseStamped, c.DECK_POSE_MEASURED, self._on_meas, c.DATA_QOS)
@@ -106,13 +107,15 @@ def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
 
 
 def test_lockstep_waits_for_the_tick_command_and_holds_on_a_miss(ros_context: Any) -> None:
-    h = Harness(ros_context, {'sim.duration_s': 10.0, 'sim.deadline_timeout_s': 0.3}, answer=False)
+    h = Harness(ros_context, {'sim.duration_s': 10.0, 'sim.deadline_timeout_s': 0.3,
+                              'sim.first_tick_timeout_s': 2.0}, answer=False)
     try:
         h.settle()
         h.sim.start()
         t0 = time.monotonic()
-        h.spin_until(lambda: time.monotonic() - t0 > 0.15)
-        assert h.sim.tick == 0, 'no command for tick 0: the sim must not step'
+        # tick 0 waits first_tick_timeout_s (2 s), not the 0.3 s deadline of later ticks
+        h.spin_until(lambda: time.monotonic() - t0 > 0.6)
+        assert h.sim.tick == 0 and h.sim.misses == 0, 'no command for tick 0: the sim must not step'
         # a command with the wrong stamp is rejected and does not release the tick
         wrong = h.got[c.CLOCK][0].clock
         wrong.nanosec += 1

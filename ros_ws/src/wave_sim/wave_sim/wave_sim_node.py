@@ -54,6 +54,12 @@ class SimConfig:
     duration_s: float = param(120.0, 0.0, 86400.0, 's', 'sim time to run (0 = until stopped)')
     seed: int = param(1, 0, 2**31 - 1, '', 'seed of the sea, the sensor noise and everything random')
     deadline_timeout_s: float = param(2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command')
+    start_min_readers: int = param(0, 0, 100, '',
+                                   'lockstep: ~/start is refused until /deck/pose_measured has this many matched '
+                                   'readers and /stewart/leg_command a matched writer (0 = no check)')
+    first_tick_timeout_s: float = param(10.0, 0.001, 600.0, 's',
+                                        'lockstep: wall time to wait for the command of tick 0 (every node\'s first '
+                                        'callbacks are slow; at least deadline_timeout_s)')
     autostart: bool = param(False, doc='start ticking at once instead of waiting for ~/start')
     scenario: str = param('sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step test")
     step_height_m: float = param(0.5, -1.5, 1.5, 'm', 'step scenario: heave step of the wave platform')
@@ -129,8 +135,8 @@ class WaveSimNode(Node):
                                                   event_callbacks=qw.pub_events(c.PLATFORM_POSE))
         self.diag = DiagnosticsPublisher(self, 'wave_sim')
         self.rejections = Rejections(self)
-        self.create_subscription(JointTrajectory, c.LEG_COMMAND, self._on_command, qw.qos,
-                                 event_callbacks=qw.sub_events(c.LEG_COMMAND))
+        self.sub_cmd = self.create_subscription(JointTrajectory, c.LEG_COMMAND, self._on_command, qw.qos,
+                                                event_callbacks=qw.sub_events(c.LEG_COMMAND))
         self.create_service(Trigger, '~/start', self._on_start)
 
         self.tick = 0
@@ -170,7 +176,29 @@ class WaveSimNode(Node):
         self._publish_tick()
         return True
 
+    def not_ready(self) -> str:
+        """Why tick 0 may not go out yet ('' = ready).
+
+        The orchestrator sees the graph from its own DDS participant; this writer may still be
+        matching its readers. A tick-0 sample published before the filter's reader has matched is
+        lost for good (volatile durability): a deadline miss and a non-reproducible run. So the
+        simulator checks its own matches: its measurement writer and its command reader.
+        """
+        need = self.sim.start_min_readers
+        if need <= 0 or self.sim.mode != 'lockstep':
+            return ''
+        have = self.pub_meas.get_subscription_count()
+        if have < need:
+            return f'not ready: {c.DECK_POSE_MEASURED} has {have} of {need} matched readers'
+        if self.sub_cmd.get_publisher_count() < 1:
+            return f'not ready: {c.LEG_COMMAND} has no matched writer'
+        return ''
+
     def _on_start(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        why = '' if self.running or self.finished else self.not_ready()
+        if why:
+            resp.success, resp.message = False, why
+            return resp
         resp.success = self.start()
         resp.message = 'started' if resp.success else ('finished' if self.finished else 'already running')
         return resp
@@ -296,12 +324,15 @@ class WaveSimNode(Node):
             self.dropout_ticks += 1
             self._advance()
             return
-        if self.running and self.awaiting_ns is not None and \
-                time.monotonic() - self.tick_wall > self.sim.deadline_timeout_s:
+        # tick 0 gets a longer wait: the first callback of every node pays lazy imports and first
+        # solves (seen > 2 s on a loaded machine), which says nothing about the steady state
+        timeout = self.sim.deadline_timeout_s if self.tick > 0 else \
+            max(self.sim.deadline_timeout_s, self.sim.first_tick_timeout_s)
+        if self.running and self.awaiting_ns is not None and time.monotonic() - self.tick_wall > timeout:
             self.misses += 1
             self.get_logger().warning(
                 f'deadline miss #{self.misses} at t={self.awaiting_ns / NS:.3f} s: no leg command within '
-                f'{self.sim.deadline_timeout_s} s; holding the last command')
+                f'{timeout} s; holding the last command')
             self._advance()
 
     def _realtime_tick(self) -> None:
