@@ -55,13 +55,19 @@ def latency_table(t_s: np.ndarray, lat_s: np.ndarray, bin_s: float = 60.0) -> di
         x = lat_s[bins == b] * 1e3
         rows.append({'t_min': float(b * bin_s / 60.0), 'n': int(x.size), 'median_ms': float(np.median(x)),
                      'p99_ms': float(np.percentile(x, 99)), 'max_ms': float(x.max())})
+    # a partial bin (the last tick of the run alone, say) says nothing about a trend: drop bins
+    # with less than half the typical count
+    n_typ = float(np.median([r['n'] for r in rows]))
+    rows = [r for r in rows if r['n'] >= 0.5 * n_typ]
     tm = np.array([r['t_min'] for r in rows])
     med = np.array([r['median_ms'] for r in rows])
+    p99 = np.array([r['p99_ms'] for r in rows])
     slope = float(np.polyfit(tm / 60.0, med, 1)[0]) if len(rows) >= 3 else float('nan')
+    slope99 = float(np.polyfit(tm / 60.0, p99, 1)[0]) if len(rows) >= 3 else float('nan')
     five = 300.0
     first = lat_s[t_s < t_s[0] + five] * 1e3
     last = lat_s[t_s >= t_s[-1] - five] * 1e3
-    return {'per_bin': rows, 'median_trend_ms_per_h': slope,
+    return {'per_bin': rows, 'median_trend_ms_per_h': slope, 'p99_trend_ms_per_h': slope99,
             'first_5min_median_ms': float(np.median(first)), 'last_5min_median_ms': float(np.median(last)),
             'first_5min_p99_ms': float(np.percentile(first, 99)), 'last_5min_p99_ms': float(np.percentile(last, 99)),
             'ticks': int(lat_s.size)}
@@ -153,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f'chain latency per tick ({lat["ticks"]} ticks): first 5 min median {lat["first_5min_median_ms"]:.2f} ms '
           f'p99 {lat["first_5min_p99_ms"]:.2f} ms; last 5 min median {lat["last_5min_median_ms"]:.2f} ms '
           f'p99 {lat["last_5min_p99_ms"]:.2f} ms; trend of the per-minute medians '
-          f'{lat["median_trend_ms_per_h"]:+.3f} ms/h')
+          f'{lat["median_trend_ms_per_h"]:+.3f} ms/h, of the p99s {lat["p99_trend_ms_per_h"]:+.3f} ms/h')
     print(f'wrote {run_dir / "soak.json"} and {run_dir / "soak.png"}')
     return 0
 

@@ -26,6 +26,7 @@ from stewart_controller.geometry import StewartGeometry
 from stewart_controller.kinematics import inverse_kinematics
 from wave_sim.actuator import ActuatorConfig, LegActuators
 from wave_sim.faults import FaultConfig, SensorFaults
+from wave_sim.latency import LatencyHistogram
 from wave_sim.sea import SeaConfig
 from wave_sim.sensor import MotionSensor, SensorConfig
 from wave_sim.ship import DeckMotionModel, ShipConfig
@@ -146,7 +147,7 @@ class WaveSimNode(Node):
         self.fresh_command = False              # realtime: the current tick was answered
         self.tick_wall = 0.0                    # wall time the current tick was published
         self.misses = 0
-        self.latencies_s: list[float] = []
+        self.latency = LatencyHistogram()       # per-tick sensor -> command latency (bounded memory)
         self.published = {name: 0 for name in ('clock', 'sensors')}
         self.next_diag_ns = 0
         self.wall_start = 0.0
@@ -300,7 +301,7 @@ class WaveSimNode(Node):
             if cmd is not None and stamp_ns == self.awaiting_ns:
                 self.last_cmd = cmd
                 self.fresh_command = True
-                self.latencies_s.append(time.monotonic() - self.tick_wall)
+                self.latency.add(time.monotonic() - self.tick_wall)
             elif cmd is not None:
                 self.last_cmd = cmd  # late answer to an older tick: still the newest command
             return
@@ -315,7 +316,7 @@ class WaveSimNode(Node):
         if cmd is not None:
             self.last_cmd = cmd
             self.last_cmd_ns = stamp_ns
-        self.latencies_s.append(time.monotonic() - self.tick_wall)
+        self.latency.add(time.monotonic() - self.tick_wall)
         self._advance()
 
     def _check_deadline(self) -> None:
@@ -372,14 +373,14 @@ class WaveSimNode(Node):
     # ---- diagnostics ----------------------------------------------------------------------
     def stats(self) -> dict[str, object]:
         """Counters of the run so far (also on /diagnostics)."""
-        lat = np.asarray(self.latencies_s) if self.latencies_s else np.zeros(1)
+        lat = self.latency
         out: dict[str, object] = {
             'sim_time_s': self.t_ns / NS, 'ticks': self.tick, 'deadline_misses': self.misses,
             'commands_rejected': self.rejections.total,
             'incompatible_qos': self.qos_watch.incompatible_total,
-            'latency_p50_ms': 1e3 * float(np.percentile(lat, 50)),
-            'latency_p99_ms': 1e3 * float(np.percentile(lat, 99)),
-            'latency_max_ms': 1e3 * float(lat.max()),
+            'latency_p50_ms': 1e3 * lat.percentile(50),
+            'latency_p99_ms': 1e3 * lat.percentile(99),
+            'latency_max_ms': 1e3 * lat.max_s,
             'published_clock': self.published['clock'], 'published_sensor_ticks': self.published['sensors'],
         }
         out.update({f'leg_saturation_{k}': v for k, v in self.actuators.counts.items()})
