@@ -4,6 +4,7 @@ hinf_filter:
   ros__parameters:
     bypass: false
     gap_reset_s: 0.5
+    frozen_after_s: 0.2
     design.form: weighted
     design.xi: 0.02
     design.omega0_rad_s: 1.1423973285781066

@@ -6,6 +6,7 @@ wave_predictor:
     path_dt_s: 0.02
     sample_dt_s: 0.02
     gap_reset_s: 1.0
+    coast_limit_s: 1.0
     diagnostics_period_s: 1.0
     input_delay_s: 0.0
     use_true_offset: true
