@@ -105,17 +105,14 @@ class HinfFilterNode(Node):
         self.frozen_episodes = 0
         self._frozen_ns = round(self.node_cfg.frozen_after_s * NS)
         self._raw_prev: tuple[float, ...] | None = None    # previous measurement, for the freeze check
-        self._same_since_ns: int | None = None              # stamp since which it has not changed
+        self._same_since_ns: int | None = None              # stamp since which it has not changed (set with _raw_prev)
         self._frozen = False
         self._t0_ns: int | None = None
         self._last_ns: int | None = None      # last handled stamp (accepted or answered)
         self._rej_at_last_diag = 0
         self.qos_watch = QosWatch(self)
-        qos = self.qos_watch.qos
-        self.pub = self.create_publisher(PoseStamped, DECK_POSE_FILTERED, qos,
-                                         event_callbacks=self.qos_watch.pub_events(DECK_POSE_FILTERED))
-        self.sub = self.create_subscription(PoseStamped, DECK_POSE_MEASURED, self._on_pose, qos,
-                                            event_callbacks=self.qos_watch.sub_events(DECK_POSE_MEASURED))
+        self.pub = self.qos_watch.publisher(PoseStamped, DECK_POSE_FILTERED)
+        self.sub = self.qos_watch.subscription(PoseStamped, DECK_POSE_MEASURED, self._on_pose)
         self.diag = DiagnosticsPublisher(self, hardware_id='hinf_filter')
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -158,17 +155,17 @@ class HinfFilterNode(Node):
             return False
         p, o = msg.pose.position, msg.pose.orientation
         raw = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
-        if raw != self._raw_prev or self._same_since_ns is None:
+        if raw != self._raw_prev:                 # also the first sample (_raw_prev None)
             if self._frozen:
-                frozen_s = (t_ns - self._same_since_ns) / NS if self._same_since_ns is not None else 0.0
+                frozen_s = (t_ns - self._same_since_ns) / NS
                 self._frozen = False
-                self.get_logger().warning(f'sensor live again after {frozen_s:.2f} s frozen; '
-                                          f'filter re-initialised from fresh data' if frozen_s > self.node_cfg.gap_reset_s
-                                          else f'sensor live again after {frozen_s:.2f} s frozen')
+                reinit = '; filter re-initialised from fresh data' if frozen_s > self.node_cfg.gap_reset_s else ''
+                self.get_logger().warning(f'sensor live again after {frozen_s:.2f} s frozen{reinit}')
                 self._publish_diagnostics()
             self._raw_prev = raw
             self._same_since_ns = t_ns
             return False
+        assert self._same_since_ns is not None     # set together with _raw_prev
         if t_ns - self._same_since_ns < self._frozen_ns:
             return False
         if not self._frozen:

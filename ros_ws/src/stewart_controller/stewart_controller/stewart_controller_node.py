@@ -100,12 +100,10 @@ class StewartControllerNode(Node):
                     'tracking_error_max_m': float('nan'), 'tracking_error_rms_m': float('nan')}
         self._diag_prev: Counter[str] = Counter()
         self.qos_watch = qw = QosWatch(self)
-        self._pub = self.create_publisher(JointTrajectory, LEG_COMMAND, qw.qos, event_callbacks=qw.pub_events(LEG_COMMAND))
+        self._pub = qw.publisher(JointTrajectory, LEG_COMMAND)
         self._diag = DiagnosticsPublisher(self)
-        self.create_subscription(Path, DECK_POSE_PREDICTED, self._on_path, qw.qos,
-                                 event_callbacks=qw.sub_events(DECK_POSE_PREDICTED))
-        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, qw.qos,
-                                 event_callbacks=qw.sub_events(JOINT_STATES))
+        qw.subscription(Path, DECK_POSE_PREDICTED, self._on_path)
+        qw.subscription(JointState, JOINT_STATES, self._on_joint_states)
         self._stale_timer = self.create_timer(dt, self._on_stale_timer)
         self.create_timer(self.node_cfg.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(

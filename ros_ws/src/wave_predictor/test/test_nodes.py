@@ -164,7 +164,7 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
     h.send(t_last + 3 * DT_NS, *_sample(203), expect=False)
     c = h.node.rejections.counts
     assert (c['nan'], c['inf'], c['zero_quaternion'], c['out_of_order'], c['duplicate']) == (1, 1, 1, 1, 1)
-    assert h.node.held == 3 and h.node.accepted == 200
+    assert h.node.coasted == 3 and h.node.accepted == 200
     assert h.node.predictor.t_last == pytest.approx(t_last / NS)       # state untouched
     # the stream continues normally
     path = h.send(t_last + 4 * DT_NS, *_sample(204))
@@ -195,7 +195,7 @@ def test_invalid_input_coasts_on_the_model_then_gives_up_with_empty_paths(
         expected = h.node.predictor.predict(np.array([i * DT_NS / NS]))[0]
         np.testing.assert_allclose(_hrp(p)[0], expected, atol=1e-9)
     assert all(p.poses == [] for p in paths[5:])                       # beyond: no forecast
-    assert h.node.held == 5 and h.node.empty_paths == 3 and h.node.accepted == 200
+    assert h.node.coasted == 5 and h.node.empty_paths == 3 and h.node.accepted == 200
     path = h.send(t_last + 9 * DT_NS, *_sample(209))
     assert path is not None and len(path.poses) > 0 and np.all(np.isfinite(_hrp(path)))
 

@@ -105,7 +105,7 @@ class PredictorNode(Node):
         self.rejections = Rejections(self)
         self.accepted = 0
         self.published = 0
-        self.held = 0
+        self.coasted = 0                        # ticks answered by an open-loop forecast
         self.empty_paths = 0
         self._gave_up = False                   # empty Paths are being published for this outage
         self.gap_resets = 0
@@ -117,14 +117,11 @@ class PredictorNode(Node):
         self._rej_at_last_diag = 0
         self._event = ''
 
-        self.qos_watch = QosWatch(self)
-        qw, qos = self.qos_watch, self.qos_watch.qos
-        self.pub = self.create_publisher(Path, DECK_POSE_PREDICTED, qos, event_callbacks=qw.pub_events(DECK_POSE_PREDICTED))
-        self.sub = self.create_subscription(PoseStamped, DECK_POSE_FILTERED, self._on_pose, qos,
-                                            event_callbacks=qw.sub_events(DECK_POSE_FILTERED))
+        self.qos_watch = qw = QosWatch(self)
+        self.pub = qw.publisher(Path, DECK_POSE_PREDICTED)
+        self.sub = qw.subscription(PoseStamped, DECK_POSE_FILTERED, self._on_pose)
         if predictor == 'oracle':
-            self.sub_true = self.create_subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth, qos,
-                                                     event_callbacks=qw.sub_events(DECK_POSE_TRUE))
+            self.sub_true = qw.subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth)
         self.diag = DiagnosticsPublisher(self, hardware_id=NODE_NAME)
         self.diag_timer = self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
         label = ' [ORACLE: simulation only, reads the future from the seed]' if predictor == 'oracle' else ''
@@ -178,7 +175,7 @@ class PredictorNode(Node):
             self._publish_empty(t_ns)
             return
         hrp = self.predictor.predict(ahead + self._offsets_s)
-        self.held += 1
+        self.coasted += 1
         self._publish(t_ns, hrp)
 
     def _publish_empty(self, t_ns: int) -> None:
@@ -227,7 +224,7 @@ class PredictorNode(Node):
         st = self.predictor.stats()
         vals: dict[str, object] = {
             'predictor': self.predictor_name, 'healthy': self.predictor.healthy,
-            'accepted': self.accepted, 'published': self.published, 'coasted_outputs': self.held,
+            'accepted': self.accepted, 'published': self.published, 'coasted_outputs': self.coasted,
             'empty_paths': self.empty_paths,
             'rejected_total': self.rejections.total, 'gap_resets': self.gap_resets,
             'qos_reliability': self.qos_watch.config.qos_reliability,

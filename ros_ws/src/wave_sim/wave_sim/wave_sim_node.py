@@ -124,20 +124,14 @@ class WaveSimNode(Node):
 
         self.pub_clock = self.create_publisher(Clock, c.CLOCK, c.CLOCK_QOS)
         self.qos_watch = qw = QosWatch(self)
-        self.pub_elev = self.create_publisher(PointStamped, c.WAVE_ELEVATION, qw.qos,
-                                              event_callbacks=qw.pub_events(c.WAVE_ELEVATION))
-        self.pub_true = self.create_publisher(PoseStamped, c.DECK_POSE_TRUE, qw.qos,
-                                              event_callbacks=qw.pub_events(c.DECK_POSE_TRUE))
-        self.pub_meas = self.create_publisher(PoseStamped, c.DECK_POSE_MEASURED, qw.qos,
-                                              event_callbacks=qw.pub_events(c.DECK_POSE_MEASURED))
-        self.pub_joints = self.create_publisher(JointState, c.JOINT_STATES, qw.qos,
-                                                event_callbacks=qw.pub_events(c.JOINT_STATES))
-        self.pub_platform = self.create_publisher(PoseStamped, c.PLATFORM_POSE, qw.qos,
-                                                  event_callbacks=qw.pub_events(c.PLATFORM_POSE))
+        self.pub_elev = qw.publisher(PointStamped, c.WAVE_ELEVATION)
+        self.pub_true = qw.publisher(PoseStamped, c.DECK_POSE_TRUE)
+        self.pub_meas = qw.publisher(PoseStamped, c.DECK_POSE_MEASURED)
+        self.pub_joints = qw.publisher(JointState, c.JOINT_STATES)
+        self.pub_platform = qw.publisher(PoseStamped, c.PLATFORM_POSE)
         self.diag = DiagnosticsPublisher(self, 'wave_sim')
         self.rejections = Rejections(self)
-        self.sub_cmd = self.create_subscription(JointTrajectory, c.LEG_COMMAND, self._on_command, qw.qos,
-                                                event_callbacks=qw.sub_events(c.LEG_COMMAND))
+        self.sub_cmd = qw.subscription(JointTrajectory, c.LEG_COMMAND, self._on_command)
         self.create_service(Trigger, '~/start', self._on_start)
 
         self.tick = 0

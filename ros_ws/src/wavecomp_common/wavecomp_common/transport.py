@@ -2,7 +2,7 @@
 
 Every chain node (wave_sim, hinf_filter, the predictor, stewart_controller) declares
 ``qos_reliability`` (``reliable`` by default, or ``best_effort``) and creates its data-topic
-endpoints with :func:`data_qos`. The orchestrator sets the same value on every node from
+endpoints with :meth:`QosWatch.publisher` / :meth:`QosWatch.subscription`. The orchestrator sets the same value on every node from
 ``run.qos_reliability``; the recorder adapts to whatever the publishers offer (as rosbag2 does).
 
 A reliable subscription never matches a best-effort publisher (DDS request/offer rule), so a
@@ -13,11 +13,13 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSPolicyKind, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from wavecomp_common.config import param, validate
 from wavecomp_common.contract import DATA_QOS
@@ -49,8 +51,8 @@ def replace_reliability(profile: QoSProfile, reliability: ReliabilityPolicy) -> 
 
 
 class QosWatch:
-    """Declares ``qos_reliability`` on ``node`` and hands out endpoint settings that report
-    incompatible-QoS events (logged once per topic, counted in :attr:`counts`)."""
+    """Declares ``qos_reliability`` on ``node`` and creates its data-topic endpoints, whose
+    incompatible-QoS events are logged once per topic and counted in :attr:`counts`."""
 
     def __init__(self, node: Node) -> None:
         self._node = node
@@ -71,13 +73,15 @@ class QosWatch:
                 f'{peer} (policy {policy}); no data flows. Every node of a run needs the same '
                 f'qos_reliability (run.qos_reliability)')
 
-    def sub_events(self, topic: str) -> SubscriptionEventCallbacks:
-        """event_callbacks for create_subscription(topic, ...)."""
-        return SubscriptionEventCallbacks(incompatible_qos=lambda info: self._report('subscription', topic, info))
+    def publisher(self, msg_type: Any, topic: str) -> Publisher:
+        """``node.create_publisher`` on a data topic: the data QoS, incompatible-QoS events watched."""
+        events = PublisherEventCallbacks(incompatible_qos=lambda info: self._report('publisher', topic, info))
+        return self._node.create_publisher(msg_type, topic, self.qos, event_callbacks=events)
 
-    def pub_events(self, topic: str) -> PublisherEventCallbacks:
-        """event_callbacks for create_publisher(topic, ...)."""
-        return PublisherEventCallbacks(incompatible_qos=lambda info: self._report('publisher', topic, info))
+    def subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None]) -> Subscription:
+        """``node.create_subscription`` on a data topic: the data QoS, incompatible-QoS events watched."""
+        events = SubscriptionEventCallbacks(incompatible_qos=lambda info: self._report('subscription', topic, info))
+        return self._node.create_subscription(msg_type, topic, callback, self.qos, event_callbacks=events)
 
     @property
     def incompatible_total(self) -> int:
