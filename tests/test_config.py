@@ -156,3 +156,11 @@ def test_the_exhaustive_cases_cover_every_key() -> None:
     assert keys == {k for k, _v in _out_of_range_cases()} | {k for k, t, m in LEAVES if not (
         m.get('choices') or m.get('lo') is not None or m.get('hi') is not None)}
     assert len(keys) > 150 and {'run.qos_reliability', 'filter.frozen_after_s', 'faults.kill_role'} <= keys
+
+
+def test_cli_refuses_a_bad_launch_prefix_before_starting(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    assert wavecomp(['run', '--out', str(tmp_path), '--launch-prefix', 'wave_simulator=nice']) == 2
+    assert "unknown node role 'wave_simulator'" in capsys.readouterr().err
+    assert wavecomp(['run', '--out', str(tmp_path), '--launch-prefix', 'wave_sim=']) == 2
+    assert 'ROLE=COMMAND' in capsys.readouterr().err
+    assert not any(tmp_path.iterdir()), 'nothing may be started or written on a bad launch prefix'

@@ -101,14 +101,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f'wave_sim="ip netns exec host_a"', file=sys.stderr)
             return 2
         prefix[role.strip()] = shlex.split(command)
-    from wave_bringup.orchestrator import OrchestratorError, check_launch_prefix
+    from wave_bringup.orchestrator import OrchestratorError
     try:
-        check_launch_prefix(prefix)
-    except OrchestratorError as exc:
+        result = run_experiment(cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet,
+                                launch_prefix=prefix)
+    except OrchestratorError as exc:    # refused before anything started (a bad launch prefix)
         print(f'wavecomp: {exc}', file=sys.stderr)
         return 2
-    result = run_experiment(cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet,
-                            launch_prefix=prefix)
     return int(result.get('exit_code', 1))
 
 

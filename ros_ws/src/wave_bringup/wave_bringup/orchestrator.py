@@ -112,13 +112,13 @@ class Orchestrator:
                  domain: DomainLease | None = None, progress: bool = True,
                  extra_env: dict[str, str] | None = None,
                  launch_prefix: dict[str, list[str]] | None = None) -> None:
+        self.launch_prefix = check_launch_prefix(launch_prefix or {})   # before leasing a domain
         self.cfg = cfg
         self.run_id = run_id or make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
         self.domain = domain or lease_domain()
         self.progress = progress
         self.extra_env = extra_env or {}
-        self.launch_prefix = check_launch_prefix(launch_prefix or {})
         self.procs: dict[str, NodeProcess] = {}
         self.result: dict[str, Any] = {}
         self.fault: str | None = None
