@@ -2,8 +2,8 @@
 
 * The whole multi-process graph on best-effort data topics (``run.qos_reliability``) against the
   same seed on reliable ones: lockstep keeps one message per topic in flight, so on one host a
-  best-effort run loses nothing and gives the reliable run's numbers exactly; a message it does
-  lose is a counted deadline miss with the command held, never a command out of limits.
+  best-effort run loses nothing and gives the reliable run's numbers exactly (asserted; across a
+  lossy network a lost message would be a counted deadline miss with the command held).
 * A reliable subscription never matches a best-effort publisher: the node logs an error naming
   the topic and counts ``incompatible_qos`` on /diagnostics instead of silently starving.
 """
@@ -60,12 +60,12 @@ def test_best_effort_graph_gives_the_reliable_numbers(tmp_path: Path) -> None:
     for topic in ('/deck/pose_measured', '/deck/pose_filtered', '/deck/pose_predicted', '/stewart/leg_command'):
         assert 'RELIABLE' in q_r[topic].upper() and 'BEST_EFFORT' in q_b[topic].upper(), (q_r[topic], q_b[topic])
     assert m_r['deadline_misses'] == 0 and c_r['/stewart/leg_command'] == ticks
-    # best effort: every lost message of the chain is one deadline miss (the sim holds the command)
-    assert c_b['/stewart/leg_command'] >= ticks - m_b['deadline_misses']
-    if m_b['deadline_misses'] == 0:
-        for key in ('deck_rms', 'platform_rms', 'reduction_pct', 'prediction', 'legs'):
-            assert m_b[key] == m_r[key], key
-        assert c_b == c_r
+    # best effort on one host: nothing lost (one message per topic in flight, depth 100), so the
+    # same numbers and the same bag counts as the reliable run
+    assert m_b['deadline_misses'] == 0 and c_b['/stewart/leg_command'] == ticks
+    for key in ('deck_rms', 'platform_rms', 'reduction_pct', 'prediction', 'legs'):
+        assert m_b[key] == m_r[key], key
+    assert c_b == c_r
 
 
 def test_best_effort_config_is_checked() -> None:

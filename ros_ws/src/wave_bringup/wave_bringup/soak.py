@@ -124,8 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--duration', type=float, default=1800.0, help='sim time [s] (default 1800 = 30 min)')
     ap.add_argument('--out', type=Path, default=Path('runs'), help='parent of the run directory')
     ap.add_argument('--run-id', default=None, help='run directory name (default: soak_<duration>s)')
-    ap.add_argument('--predictor', default='fft_kalman')
-    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--predictor', default='fft_kalman', help='predictor of the run (default fft_kalman)')
+    ap.add_argument('--seed', type=int, default=1, help='run seed (default 1)')
     ap.add_argument('--analyse-only', type=Path, metavar='RUN_DIR', help='skip the run, analyse RUN_DIR')
     args = ap.parse_args(argv)
     from wave_bringup.series import find_bag
