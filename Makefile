@@ -14,7 +14,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-fast venv colcon-check bench clean
+.PHONY: demo test test-fast lint venv colcon-check bench clean
 
 $(VENV)/.installed: requirements.txt $(foreach p,$(PKGS),ros_ws/src/$(p)/setup.py)
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "python3 must be 3.11 (pybullet has cp311 wheels only); got " + sys.version' \
@@ -30,11 +30,16 @@ venv: $(VENV)/.installed
 demo: venv
 	$(BIN)/wavecomp run --duration 120 $(DEMO_ARGS)
 
-test: venv colcon-check
+test: venv lint colcon-check
 	$(BIN)/python -m pytest $(PYTEST_ARGS)
 
 test-fast: venv
 	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
+
+# ruff pinned in requirements.txt, settings in ruff.toml: lint and format are both checked.
+lint: venv
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 # colcon build of ros_ws against the pip ROS install (what a real ROS workspace does).
 colcon-check: venv

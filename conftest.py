@@ -1,4 +1,5 @@
 """Workspace-wide pytest fixtures: ROS environment and one private DDS domain per test."""
+
 from __future__ import annotations
 
 import os
@@ -18,6 +19,7 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 def ros_domain_id() -> Iterator[int]:
     """A ROS_DOMAIN_ID leased for this test only (no other live process holds it)."""
     from wavecomp_common.domain import lease_domain
+
     with lease_domain() as lease:
         yield lease.domain_id
 
@@ -27,6 +29,7 @@ def ros_context(ros_domain_id: int) -> Iterator[object]:
     """An initialised rclpy Context on a private domain; shut down after the test."""
     import rclpy
     from rclpy.context import Context
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain_id)
     try:

@@ -14,6 +14,7 @@ from seed to seed): heave, roll and pitch reduction >= 85 %, pad pitch <= 0.15 d
 that lets the interference through, or loses the filter delay from the lead time, or a predictor
 no better than persistence (60 % heave) fails them.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -24,10 +25,20 @@ from wave_bringup.metrics import motion_metrics
 from wave_bringup.series import load_series
 
 
-def test_default_chain_with_a_causal_predictor_compensates_beaufort_4(ros_domain_id: int, tmp_path: Path) -> None:
-    cfg = load_config(overrides={'run': {'duration_s': 45.0, 'warmup_s': 15.0, 'seed': 6},
-                                 'sea': {'preset': 'beaufort_4'}})
-    assert cfg.run.predictor == 'ar_short' and not cfg.filter.bypass and cfg.filter.design.form == 'lines'
+def test_default_chain_with_a_causal_predictor_compensates_beaufort_4(
+    ros_domain_id: int, tmp_path: Path
+) -> None:
+    cfg = load_config(
+        overrides={
+            'run': {'duration_s': 45.0, 'warmup_s': 15.0, 'seed': 6},
+            'sea': {'preset': 'beaufort_4'},
+        }
+    )
+    assert (
+        cfg.run.predictor == 'ar_short'
+        and not cfg.filter.bypass
+        and cfg.filter.design.form == 'lines'
+    )
     with InProcessGraph(cfg, ros_domain_id, run_dir=tmp_path) as g:
         g.run(wall_timeout_s=900)
         stats = g.nodes['wave_sim'].stats()

@@ -1,4 +1,5 @@
 """Experiment config validation: every kind of bad value is refused before anything starts."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,34 +8,44 @@ import pytest
 import yaml
 
 from wave_bringup.cli import main as wavecomp
-from wave_bringup.config import (ExperimentConfig, build_config, config_dict, default_config_path, defaults_yaml,
-                                 load_config)
+from wave_bringup.config import (
+    ExperimentConfig,
+    build_config,
+    config_dict,
+    default_config_path,
+    defaults_yaml,
+    load_config,
+)
 from wavecomp_common.config import ConfigError
 
 
 def test_default_yaml_equals_dataclass_defaults() -> None:
     """default.yaml documents the defaults; it must not drift from the dataclasses."""
     assert config_dict(load_config()) == config_dict(ExperimentConfig())
-    assert default_config_path().read_text() == defaults_yaml(), \
+    assert default_config_path().read_text() == defaults_yaml(), (
         'regenerate: wavecomp config --annotated > ros_ws/src/wave_bringup/config/default.yaml'
+    )
     data = yaml.safe_load(default_config_path().read_text())
     assert set(data) == set(config_dict(ExperimentConfig()))
 
 
-@pytest.mark.parametrize(('data', 'words'), [
-    ({'bogus': {}}, ["'bogus'", 'allowed keys']),
-    ({'sea': {'hs_mm': 1.0}}, ["'sea.hs_mm'", 'hs_m']),
-    ({'run': {'duration_s': 'long'}}, ['run.duration_s', "'long'", 'number']),
-    ({'run': {'seed': 1.5}}, ['run.seed', 'integer']),
-    ({'run': {'record': 'yes'}}, ['run.record', 'true/false']),
-    ({'run': {'duration_s': -5.0}}, ['run.duration_s', '-5.0', 'allowed']),
-    ({'actuator': {'delay_s': 1e9}}, ['actuator.delay_s', 'allowed']),
-    ({'run': {'predictor': 'crystal_ball'}}, ['run.predictor', "'crystal_ball'", 'fft_kalman']),
-    ({'run': {'mode': 'warp'}}, ['run.mode', 'lockstep']),
-    ({'geometry': {'leg_min_m': 3.0, 'leg_max_m': 2.0}}, ['leg_min_m', 'leg_max_m']),
-    ({'sea': 5}, ['sea', 'mapping']),
-    ({'run': {'duration_s': float('nan')}}, ['run.duration_s', 'finite']),
-])
+@pytest.mark.parametrize(
+    ('data', 'words'),
+    [
+        ({'bogus': {}}, ["'bogus'", 'allowed keys']),
+        ({'sea': {'hs_mm': 1.0}}, ["'sea.hs_mm'", 'hs_m']),
+        ({'run': {'duration_s': 'long'}}, ['run.duration_s', "'long'", 'number']),
+        ({'run': {'seed': 1.5}}, ['run.seed', 'integer']),
+        ({'run': {'record': 'yes'}}, ['run.record', 'true/false']),
+        ({'run': {'duration_s': -5.0}}, ['run.duration_s', '-5.0', 'allowed']),
+        ({'actuator': {'delay_s': 1e9}}, ['actuator.delay_s', 'allowed']),
+        ({'run': {'predictor': 'crystal_ball'}}, ['run.predictor', "'crystal_ball'", 'fft_kalman']),
+        ({'run': {'mode': 'warp'}}, ['run.mode', 'lockstep']),
+        ({'geometry': {'leg_min_m': 3.0, 'leg_max_m': 2.0}}, ['leg_min_m', 'leg_max_m']),
+        ({'sea': 5}, ['sea', 'mapping']),
+        ({'run': {'duration_s': float('nan')}}, ['run.duration_s', 'finite']),
+    ],
+)
 def test_bad_values_name_the_key(data: dict, words: list[str]) -> None:
     with pytest.raises(ConfigError) as err:
         build_config(data)
@@ -57,7 +68,9 @@ def test_cross_section_checks() -> None:
 
 def test_user_file_overrides_and_errors(tmp_path: Path) -> None:
     f = tmp_path / 'exp.yaml'
-    f.write_text(yaml.safe_dump({'run': {'seed': 7, 'duration_s': 60.0}, 'sea': {'preset': 'beaufort_5'}}))
+    f.write_text(
+        yaml.safe_dump({'run': {'seed': 7, 'duration_s': 60.0}, 'sea': {'preset': 'beaufort_5'}})
+    )
     cfg = load_config(f)
     assert (cfg.run.seed, cfg.run.duration_s, cfg.sea.preset) == (7, 60.0, 'beaufort_5')
     assert cfg.run.predictor == ExperimentConfig().run.predictor  # untouched keys keep defaults
@@ -68,7 +81,9 @@ def test_user_file_overrides_and_errors(tmp_path: Path) -> None:
         load_config(tmp_path / 'bad.yaml')
 
 
-def test_cli_reports_config_errors_before_starting(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_cli_reports_config_errors_before_starting(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     code = wavecomp(['run', '--out', str(tmp_path), '--set', 'sea.hs_m=-1'])
     assert code == 2
     err = capsys.readouterr().err
@@ -86,6 +101,7 @@ def _leaves(cls: type, prefix: str = '') -> list[tuple[str, type, dict]]:
     """(dotted key, type, metadata) of every leaf parameter of a config dataclass."""
     import dataclasses
     import typing
+
     hints = typing.get_type_hints(cls)
     out = []
     for f in dataclasses.fields(cls):
@@ -140,7 +156,7 @@ def _wrong_type(kind: object) -> object:
         return 'twelve'
     if kind is str:
         return 12.5
-    return 'not_a_list'               # tuples (lists in YAML)
+    return 'not_a_list'  # tuples (lists in YAML)
 
 
 @pytest.mark.parametrize(('key', 'kind'), [(k, t) for k, t, _m in LEAVES], ids=lambda x: str(x))
@@ -153,12 +169,20 @@ def test_every_parameter_of_the_wrong_type_is_refused_by_name(key: str, kind: ob
 def test_the_exhaustive_cases_cover_every_key() -> None:
     """The two tests above see every leaf key of every section (none silently skipped)."""
     keys = {k for k, _t, _m in LEAVES}
-    assert keys == {k for k, _v in _out_of_range_cases()} | {k for k, t, m in LEAVES if not (
-        m.get('choices') or m.get('lo') is not None or m.get('hi') is not None)}
-    assert len(keys) > 150 and {'run.qos_reliability', 'filter.frozen_after_s', 'faults.kill_role'} <= keys
+    assert keys == {k for k, _v in _out_of_range_cases()} | {
+        k
+        for k, t, m in LEAVES
+        if not (m.get('choices') or m.get('lo') is not None or m.get('hi') is not None)
+    }
+    assert (
+        len(keys) > 150
+        and {'run.qos_reliability', 'filter.frozen_after_s', 'faults.kill_role'} <= keys
+    )
 
 
-def test_cli_refuses_a_bad_launch_prefix_before_starting(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+def test_cli_refuses_a_bad_launch_prefix_before_starting(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
     assert wavecomp(['run', '--out', str(tmp_path), '--launch-prefix', 'wave_simulator=nice']) == 2
     assert "unknown node role 'wave_simulator'" in capsys.readouterr().err
     assert wavecomp(['run', '--out', str(tmp_path), '--launch-prefix', 'wave_sim=']) == 2

@@ -1,4 +1,5 @@
 """The full closed loop in one process: real nodes, one Context, one executor."""
+
 from __future__ import annotations
 
 import json
@@ -14,14 +15,18 @@ from wave_bringup.series import load_series
 
 
 @pytest.mark.parametrize('multithreaded', [False])
-def test_closed_loop_in_process_compensates_heave(ros_domain_id: int, tmp_path: Path, multithreaded: bool) -> None:
+def test_closed_loop_in_process_compensates_heave(
+    ros_domain_id: int, tmp_path: Path, multithreaded: bool
+) -> None:
     """Every real node (sim, H-infinity filter, predictor, controller, recorder) in one process.
 
     The predictor is the oracle, so the assertion checks the graph, the lockstep protocol, the
     compensation law and the physics, independent of how well a causal predictor forecasts
     (that is scored by the predictor league and the compare matrix).
     """
-    cfg = load_config(overrides={'run': {'duration_s': 30.0, 'warmup_s': 10.0, 'seed': 3, 'predictor': 'oracle'}})
+    cfg = load_config(
+        overrides={'run': {'duration_s': 30.0, 'warmup_s': 10.0, 'seed': 3, 'predictor': 'oracle'}}
+    )
     with InProcessGraph(cfg, ros_domain_id, run_dir=tmp_path, multithreaded=multithreaded) as g:
         g.run(wall_timeout_s=600)
         sim = g.nodes['wave_sim']
@@ -36,7 +41,9 @@ def test_closed_loop_in_process_compensates_heave(ros_domain_id: int, tmp_path: 
     m = motion_metrics(s, cfg.run.warmup_s, cfg.controller.pad_height_m)
     deck, plat = m['deck_rms']['heave_m'], m['platform_rms']['heave_m']
     assert deck > 0.05, 'Beaufort 4 must move the deck'
-    assert plat < 0.2 * deck, f'platform heave RMS {plat:.4f} m is not below 20 % of the deck {deck:.4f} m'
+    assert plat < 0.2 * deck, (
+        f'platform heave RMS {plat:.4f} m is not below 20 % of the deck {deck:.4f} m'
+    )
 
 
 #: The step test runs with the filter in: the default 'lines' form passes DC (F(0) = 1), so the
@@ -88,15 +95,25 @@ def test_step_scenario_deck_steps_and_pad_returns_to_its_set_point(tmp_path: Pat
     from wavecomp_common.domain import lease_domain
 
     quiet = {'interference_amp_heave_m': 0.0, 'interference_amp_angle_deg': 0.0}
-    cfg = load_config(overrides={
-        'run': {'duration_s': 12.0, 'warmup_s': 2.0, 'seed': 2, 'predictor': 'persistence',
-                'scenario': 'step', 'step_time_s': 4.0},
-        'filter': {'bypass': STEP_FILTER_BYPASS}, 'sensor': quiet if STEP_FILTER_BYPASS else {}})
+    cfg = load_config(
+        overrides={
+            'run': {
+                'duration_s': 12.0,
+                'warmup_s': 2.0,
+                'seed': 2,
+                'predictor': 'persistence',
+                'scenario': 'step',
+                'step_time_s': 4.0,
+            },
+            'filter': {'bypass': STEP_FILTER_BYPASS},
+            'sensor': quiet if STEP_FILTER_BYPASS else {},
+        }
+    )
     h, ts = cfg.run.step_height_m, cfg.run.step_time_s
-    assert h == 0.5                                     # the configured default is what is tested
-    with lease_domain() as lease:                       # the run directory as the orchestrator lays it out
+    assert h == 0.5  # the configured default is what is tested
+    with lease_domain() as lease:  # the run directory as the orchestrator lays it out
         orchestrator = Orchestrator(cfg, tmp_path, run_id='run', domain=lease, progress=False)
-        orchestrator.prepare()                          # config.yaml (the report reads it), params files
+        orchestrator.prepare()  # config.yaml (the report reads it), params files
         run_dir = orchestrator.run_dir
         with InProcessGraph(cfg, lease.domain_id, run_dir=run_dir) as g:
             g.run(wall_timeout_s=600)
@@ -104,16 +121,24 @@ def test_step_scenario_deck_steps_and_pad_returns_to_its_set_point(tmp_path: Pat
     assert stats['deadline_misses'] == 0
     s = load_series(run_dir)
 
-    v, dt, lag = cfg.wave_platform.heave_speed_max_mps, 1.0 / cfg.run.control_rate_hz, cfg.actuator.lag_s
+    v, dt, lag = (
+        cfg.wave_platform.heave_speed_max_mps,
+        1.0 / cfg.run.control_rate_hz,
+        cfg.actuator.lag_s,
+    )
     tau = sum(lead_time_parts(cfg).values())
     alpha = cfg.predictor.fusion_alpha
-    fusion_lag = dt * (1.0 - alpha) / alpha                 # mean age of the fused held values
+    fusion_lag = dt * (1.0 - alpha) / alpha  # mean age of the fused held values
     t_ramp = abs(h) / v
     t_d, z_d = s['true_t'], s['true'][:, 2]
     assert np.max(np.abs(z_d[t_d < ts])) <= 1e-3, 'the deck moved before the step'
-    assert np.max(np.abs(np.diff(z_d) / np.diff(t_d))) <= v * (1 + 1e-6), 'the deck outran the platform limit'
+    assert np.max(np.abs(np.diff(z_d) / np.diff(t_d))) <= v * (1 + 1e-6), (
+        'the deck outran the platform limit'
+    )
     held = t_d >= ts + t_ramp + 1.0
-    assert np.max(np.abs(z_d[held] - h)) <= 1e-3, f'deck holds {np.mean(z_d[held]):.4f} m, step is {h} m'
+    assert np.max(np.abs(z_d[held] - h)) <= 1e-3, (
+        f'deck holds {np.mean(z_d[held]):.4f} m, step is {h} m'
+    )
 
     band = 0.05 * abs(h)
     t_p, z_p = s['plat_t'], s['plat'][:, 2] - cfg.controller.pad_height_m
@@ -123,14 +148,19 @@ def test_step_scenario_deck_steps_and_pad_returns_to_its_set_point(tmp_path: Pat
     peak = np.max(np.abs(z_p[t_p >= ts]))
     assert peak <= v * (tau + dt + fusion_lag) + band, f'pad peak {peak:.3f} m'
     worst = np.max(np.abs(z_p[after]))
-    assert worst <= band, f'pad {worst * 100:.1f} cm off its set-point {t_settle:.2f} s after the step'
+    assert worst <= band, (
+        f'pad {worst * 100:.1f} cm off its set-point {t_settle:.2f} s after the step'
+    )
     tail = np.mean(z_p[t_p >= t_p[-1] - 2.0])
     assert abs(tail) <= 0.01 * abs(h), f'pad holds {tail * 100:.2f} cm off its set-point'
 
-    page = render_report(run_dir, frames=False)         # Fig. 10 of the report of this run
+    page = render_report(run_dir, frames=False)  # Fig. 10 of the report of this run
     summary = json.loads((page.parent / 'summary.json').read_text())
     assert summary['errors'] == {}
-    assert 'fig10_step.png' in summary['figures'] and (page.parent / 'fig10_step.png').stat().st_size > 0
+    assert (
+        'fig10_step.png' in summary['figures']
+        and (page.parent / 'fig10_step.png').stat().st_size > 0
+    )
     st = summary['fig10']
     assert st['step_height_m'] == h and abs(st['deck_final_m'] - h) <= 1e-3
     assert st['deck_rise_time_s'] == pytest.approx(0.8 * t_ramp, abs=dt + 1e-9)

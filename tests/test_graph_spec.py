@@ -1,4 +1,5 @@
 """The graph a run starts: swapping the predictor changes one process's selection, nothing else."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,14 +30,20 @@ def test_swapping_the_predictor_changes_nothing_else(name: str) -> None:
         assert base[role] == other[role], role
     p0, p1 = base['predictor'], other['predictor']
     # same module, same node name (so the same topics), only the selection differs
-    assert (p0.module, p0.node_name) == (p1.module, p1.node_name) == ('wave_predictor', 'wave_predictor')
+    assert (
+        (p0.module, p0.node_name)
+        == (p1.module, p1.node_name)
+        == ('wave_predictor', 'wave_predictor')
+    )
     assert p0.args == ('--predictor', 'fft_kalman') and p1.args == ('--predictor', name)
     common = ('horizon_s', 'path_dt_s', 'gap_reset_s', 'sample_dt_s')
     assert {k: p0.params[k] for k in common} == {k: p1.params[k] for k in common}
 
 
 def test_lead_time_is_the_sum_of_the_graph_delays() -> None:
-    cfg = load_config(overrides={'actuator': {'delay_s': 0.2, 'lag_s': 0.03}, 'sensor': {'delay_s': 0.04}})
+    cfg = load_config(
+        overrides={'actuator': {'delay_s': 0.2, 'lag_s': 0.03}, 'sensor': {'delay_s': 0.04}}
+    )
     parts = lead_time_parts(cfg)
     # the actuator delay in whole physics steps (250 Hz), the sensor delay exactly, as the simulator applies them
     assert parts['actuator_delay_s'] == pytest.approx(0.2)
@@ -61,20 +68,36 @@ def test_every_contract_topic_has_the_recorder_and_its_consumers() -> None:
     assert 'wave_predictor' in oracle['/deck/pose_true']
 
 
-@pytest.mark.parametrize('delays', [{'actuator': 0.15, 'sensor': 0.01}, {'actuator': 0.1234, 'sensor': 0.0137}])
-def test_lead_time_parts_are_exactly_what_the_simulator_applies(ros_context: object, delays: dict) -> None:
+@pytest.mark.parametrize(
+    'delays', [{'actuator': 0.15, 'sensor': 0.01}, {'actuator': 0.1234, 'sensor': 0.0137}]
+)
+def test_lead_time_parts_are_exactly_what_the_simulator_applies(
+    ros_context: object, delays: dict
+) -> None:
     from rclpy.parameter import Parameter
 
     from wave_sim.wave_sim_node import WaveSimNode
-    cfg = load_config(overrides={'actuator': {'delay_s': delays['actuator']}, 'sensor': {'delay_s': delays['sensor']},
-                                 'run': {'predictor': 'oracle'}})
+
+    cfg = load_config(
+        overrides={
+            'actuator': {'delay_s': delays['actuator']},
+            'sensor': {'delay_s': delays['sensor']},
+            'run': {'predictor': 'oracle'},
+        }
+    )
     parts = lead_time_parts(cfg)
     specs = {s.role: s for s in node_specs(cfg, None)}
-    sim = WaveSimNode(context=ros_context,
-                      parameter_overrides=[Parameter(k, value=v) for k, v in specs['wave_sim'].params.items()])
+    sim = WaveSimNode(
+        context=ros_context,
+        parameter_overrides=[Parameter(k, value=v) for k, v in specs['wave_sim'].params.items()],
+    )
     try:
-        assert parts['actuator_delay_s'] == sim.actuators.effective_delay_s      # whole 4 ms physics steps
-        assert parts['sensor_delay_s'] == sim.sensor.effective_delay_s == delays['sensor']   # exactly
+        assert (
+            parts['actuator_delay_s'] == sim.actuators.effective_delay_s
+        )  # whole 4 ms physics steps
+        assert (
+            parts['sensor_delay_s'] == sim.sensor.effective_delay_s == delays['sensor']
+        )  # exactly
         assert parts['actuator_lag_s'] == sim.actuator_cfg.lag_s
         text = sim.delays_text()
     finally:
@@ -85,8 +108,13 @@ def test_lead_time_parts_are_exactly_what_the_simulator_applies(ros_context: obj
     assert f'{steps} physics steps' in text and 'applied exactly' in text
     assert ('rounded by' in text) == (abs(steps * 0.004 - delays['actuator']) > 1e-12)
     ctrl = specs['stewart_controller'].params
-    assert all(ctrl[f'controller.{k}'] == v for k, v in parts.items())     # the controller's lead uses them
-    assert specs['predictor'].params['input_delay_s'] == parts['sensor_delay_s'] + parts['filter_delay_s']
+    assert all(
+        ctrl[f'controller.{k}'] == v for k, v in parts.items()
+    )  # the controller's lead uses them
+    assert (
+        specs['predictor'].params['input_delay_s']
+        == parts['sensor_delay_s'] + parts['filter_delay_s']
+    )
 
 
 def test_a_rounded_delay_is_stated_in_the_resolved_config(tmp_path: Path) -> None:
@@ -94,6 +122,7 @@ def test_a_rounded_delay_is_stated_in_the_resolved_config(tmp_path: Path) -> Non
 
     from wave_bringup.orchestrator import Orchestrator, lead_time_budget
     from wavecomp_common.domain import lease_domain
+
     cfg = load_config(overrides={'actuator': {'delay_s': 0.15}, 'sensor': {'delay_s': 0.01}})
     with lease_domain() as lease:
         orch = Orchestrator(cfg, tmp_path, run_id='run', domain=lease, progress=False)
@@ -102,11 +131,13 @@ def test_a_rounded_delay_is_stated_in_the_resolved_config(tmp_path: Path) -> Non
     budget = resolved['lead_time']
     assert budget == lead_time_budget(cfg)
     assert budget['configured_s']['actuator_delay_s'] == 0.15
-    assert budget['applied_s']['actuator_delay_s'] == pytest.approx(0.152, abs=1e-15)     # 38 x 4 ms
+    assert budget['applied_s']['actuator_delay_s'] == pytest.approx(0.152, abs=1e-15)  # 38 x 4 ms
     assert budget['configured_s']['sensor_delay_s'] == budget['applied_s']['sensor_delay_s'] == 0.01
     assert budget['rounded'] == ['actuator_delay_s']
     assert resolved['lead_time_parts_s'] == budget['applied_s'] == lead_time_parts(cfg)
     assert budget['lead_time_s'] == pytest.approx(sum(lead_time_parts(cfg).values()), abs=1e-15)
     note = next(n for n in budget['notes'] if n.startswith('actuator.delay_s'))
     assert '0.152 s' in note and '38 steps' in note and 'rounded by +2 ms' in note
-    assert any(n.startswith('sensor.delay_s 0.01 s applied as 0.01 s, exactly') for n in budget['notes'])
+    assert any(
+        n.startswith('sensor.delay_s 0.01 s applied as 0.01 s, exactly') for n in budget['notes']
+    )

@@ -13,6 +13,7 @@ run on one host (the metrics agree to 1e-12: summation order); the veth carried 
 byte counters grew by at least the commands and poses exchanged).
 Skipped, with the reason, where namespaces cannot be made (not root, no ``ip``, no CAP_SYS_ADMIN).
 """
+
 from __future__ import annotations
 
 import json
@@ -21,8 +22,8 @@ import os
 import shutil
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 import pytest
@@ -43,7 +44,7 @@ def _close(a: object, b: object) -> bool:
     if isinstance(a, dict) and isinstance(b, dict):
         return a.keys() == b.keys() and all(_close(a[k], b[k]) for k in a)
     if isinstance(a, float) or isinstance(b, float):
-        return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=1e-15)   # type: ignore[arg-type]
+        return math.isclose(float(a), float(b), rel_tol=1e-12, abs_tol=1e-15)  # type: ignore[arg-type]
     return a == b
 
 
@@ -53,8 +54,12 @@ def _ip(*args: str) -> subprocess.CompletedProcess[str]:
 
 def _rx_tx_bytes(ns: str, dev: str) -> tuple[int, int]:
     stats = Path('/sys/class/net') / dev / 'statistics'
-    out = subprocess.run(['ip', 'netns', 'exec', ns, 'cat', str(stats / 'rx_bytes'), str(stats / 'tx_bytes')],
-                         capture_output=True, text=True, check=True).stdout.split()
+    out = subprocess.run(
+        ['ip', 'netns', 'exec', ns, 'cat', str(stats / 'rx_bytes'), str(stats / 'tx_bytes')],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     return int(out[0]), int(out[1])
 
 
@@ -66,9 +71,14 @@ def two_hosts() -> Iterator[dict[str, str]]:
     if os.geteuid() != 0:
         pytest.skip('multi-host test needs root to create network namespaces (ip netns add)')
     n = os.getpid() % 250 + 1
-    hosts = {'sim': f'wc{os.getpid()}s', 'chain': f'wc{os.getpid()}c',
-             'sim_ip': f'10.77.{n}.1', 'chain_ip': f'10.77.{n}.2',
-             'sim_dev': f'wv{os.getpid()}s', 'chain_dev': f'wv{os.getpid()}c'}
+    hosts = {
+        'sim': f'wc{os.getpid()}s',
+        'chain': f'wc{os.getpid()}c',
+        'sim_ip': f'10.77.{n}.1',
+        'chain_ip': f'10.77.{n}.2',
+        'sim_dev': f'wv{os.getpid()}s',
+        'chain_dev': f'wv{os.getpid()}c',
+    }
     made: list[str] = []
     try:
         for role in ('sim', 'chain'):
@@ -81,7 +91,15 @@ def two_hosts() -> Iterator[dict[str, str]]:
             ('link', 'set', hosts['sim_dev'], 'netns', hosts['sim']),
             ('link', 'set', hosts['chain_dev'], 'netns', hosts['chain']),
             ('-n', hosts['sim'], 'addr', 'add', hosts['sim_ip'] + '/24', 'dev', hosts['sim_dev']),
-            ('-n', hosts['chain'], 'addr', 'add', hosts['chain_ip'] + '/24', 'dev', hosts['chain_dev']),
+            (
+                '-n',
+                hosts['chain'],
+                'addr',
+                'add',
+                hosts['chain_ip'] + '/24',
+                'dev',
+                hosts['chain_dev'],
+            ),
             ('-n', hosts['sim'], 'link', 'set', hosts['sim_dev'], 'up'),
             ('-n', hosts['chain'], 'link', 'set', hosts['chain_dev'], 'up'),
             ('-n', hosts['sim'], 'link', 'set', 'lo', 'up'),
@@ -94,24 +112,54 @@ def two_hosts() -> Iterator[dict[str, str]]:
         yield hosts
     finally:
         for ns in made:
-            _ip('netns', 'del', ns)          # deleting a namespace deletes its end of the veth
+            _ip('netns', 'del', ns)  # deleting a namespace deletes its end of the veth
 
 
-def test_sim_and_chain_on_two_hosts_match_the_single_host_run(two_hosts: dict[str, str], tmp_path: Path) -> None:
-    cfg = load_config(overrides={'run': {'duration_s': DURATION_S, 'warmup_s': 2.0, 'seed': SEED, 'report': False}})
+def test_sim_and_chain_on_two_hosts_match_the_single_host_run(
+    two_hosts: dict[str, str], tmp_path: Path
+) -> None:
+    cfg = load_config(
+        overrides={
+            'run': {'duration_s': DURATION_S, 'warmup_s': 2.0, 'seed': SEED, 'report': False}
+        }
+    )
     single = run_experiment(cfg, tmp_path, run_id='single_host', progress=False, quiet=True)
     assert single['exit_code'] == 0, single.get('error')
 
     h = two_hosts
     env = dict(os.environ)
-    env.update({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-                'ROS_STATIC_PEERS': f'{h["sim_ip"]};{h["chain_ip"]}',
-                'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'})
+    env.update(
+        {
+            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+            'ROS_STATIC_PEERS': f'{h["sim_ip"]};{h["chain_ip"]}',
+            'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+        }
+    )
     before = _rx_tx_bytes(h['sim'], h['sim_dev'])
-    cmd = ['ip', 'netns', 'exec', h['chain'], sys.executable, '-m', 'wave_bringup.cli', 'run',
-           '--duration', str(DURATION_S), '--seed', str(SEED), '--set', 'run.warmup_s=2.0', '--no-report',
-           '--quiet', '--out', str(tmp_path), '--run-id', 'two_hosts',
-           '--launch-prefix', f'wave_sim=ip netns exec {h["sim"]}']
+    cmd = [
+        'ip',
+        'netns',
+        'exec',
+        h['chain'],
+        sys.executable,
+        '-m',
+        'wave_bringup.cli',
+        'run',
+        '--duration',
+        str(DURATION_S),
+        '--seed',
+        str(SEED),
+        '--set',
+        'run.warmup_s=2.0',
+        '--no-report',
+        '--quiet',
+        '--out',
+        str(tmp_path),
+        '--run-id',
+        'two_hosts',
+        '--launch-prefix',
+        f'wave_sim=ip netns exec {h["sim"]}',
+    ]
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     after = _rx_tx_bytes(h['sim'], h['sim_dev'])

@@ -18,6 +18,7 @@ orchestrator does not read them) are checked the same way: every entry is declar
 declared parameter is listed except the documented ones. Their values are checked against the
 dataclass defaults by each package's own tests.
 """
+
 from __future__ import annotations
 
 import functools
@@ -87,6 +88,7 @@ def ros_lease() -> Iterator[Any]:
     from rclpy.context import Context
 
     from wavecomp_common.domain import lease_domain
+
     with lease_domain() as lease:
         ctx = Context()
         rclpy.init(context=ctx, domain_id=lease.domain_id)
@@ -96,10 +98,13 @@ def ros_lease() -> Iterator[Any]:
             rclpy.try_shutdown(context=ctx)
 
 
-def _supplied(cfg: ExperimentConfig, route: str, lease: Any, run_dir: Path) -> list[tuple[NodeSpec, dict[str, Any], dict[str, Any]]]:
+def _supplied(
+    cfg: ExperimentConfig, route: str, lease: Any, run_dir: Path
+) -> list[tuple[NodeSpec, dict[str, Any], dict[str, Any]]]:
     """(spec, supplied parameters, Node kwargs) for every node, along one route of a run."""
     from rclpy.parameter import Parameter
-    if route == 'overrides':                     # what InProcessGraph passes
+
+    if route == 'overrides':  # what InProcessGraph passes
         out = []
         for spec in node_specs(cfg, run_dir):
             params = {**spec.params, 'use_sim_time': spec.use_sim_time}
@@ -107,9 +112,10 @@ def _supplied(cfg: ExperimentConfig, route: str, lease: Any, run_dir: Path) -> l
             out.append((spec, params, kwargs))
         return out
     from wave_bringup.orchestrator import Orchestrator
+
     orch = Orchestrator(cfg, run_dir, run_id='run', domain=lease, progress=False)
     out = []
-    for spec in orch.prepare():                   # the files a node process is started with
+    for spec in orch.prepare():  # the files a node process is started with
         path = orch.run_dir / 'params' / f'{spec.role}.yaml'
         data = yaml.safe_load(path.read_text())
         assert list(data) == [spec.node_name]
@@ -131,8 +137,9 @@ def _destroy(node: Any) -> None:
 
 @pytest.mark.parametrize('route', ['overrides', 'params_file'])
 @pytest.mark.parametrize('case', list(CASES))
-def test_every_declared_parameter_is_supplied_and_nothing_else(ros_lease: Any, tmp_path: Path,
-                                                               case: str, route: str) -> None:
+def test_every_declared_parameter_is_supplied_and_nothing_else(
+    ros_lease: Any, tmp_path: Path, case: str, route: str
+) -> None:
     lease, ctx = ros_lease
     cfg = load_config(overrides=CASES[case])
     nodes = _supplied(cfg, route, lease, tmp_path)
@@ -143,23 +150,32 @@ def test_every_declared_parameter_is_supplied_and_nothing_else(ros_lease: Any, t
             declared = set(node._parameters)
             assert node.get_name() == spec.node_name
             undeclared = set(supplied) - declared
-            assert not undeclared, f'{spec.role}: supplied but never declared (rclpy ignores them): {sorted(undeclared)}'
+            assert not undeclared, (
+                f'{spec.role}: supplied but never declared (rclpy ignores them): {sorted(undeclared)}'
+            )
             node_only = NODE_ONLY[spec.role]
             missing = declared - set(supplied) - RCLPY_BUILTIN - set(node_only)
             if spec.role == 'hinf_filter' and not cfg.faults.transport_active:
                 window = {k for k in missing if k.startswith(FAULT_PREFIX)}
-                assert node.get_parameter(FAULT_PREFIX + 'duration_s').value == 0.0   # the window is off
+                assert (
+                    node.get_parameter(FAULT_PREFIX + 'duration_s').value == 0.0
+                )  # the window is off
                 missing -= window
-            assert not missing, f'{spec.role}: declared but not supplied by the graph: {sorted(missing)}'
+            assert not missing, (
+                f'{spec.role}: declared but not supplied by the graph: {sorted(missing)}'
+            )
             stale = set(node_only) - declared
             assert not stale, f'{spec.role}: exempted but no longer declared: {sorted(stale)}'
             assert not set(node_only) & set(supplied), f'{spec.role}: exempted but supplied'
-            for key, value in supplied.items():          # and each value arrives as supplied
+            for key, value in supplied.items():  # and each value arrives as supplied
                 assert _plain(node.get_parameter(key).value) == _plain(value), f'{spec.role}: {key}'
-            if spec.role == 'wave_sim':                  # the run section reaches the simulator
+            if spec.role == 'wave_sim':  # the run section reaches the simulator
                 run = cfg.run
-                assert (node.sim.scenario, node.sim.step_height_m, node.sim.step_time_s) == \
-                    (run.scenario, run.step_height_m, run.step_time_s)
+                assert (node.sim.scenario, node.sim.step_height_m, node.sim.step_time_s) == (
+                    run.scenario,
+                    run.step_height_m,
+                    run.step_time_s,
+                )
                 if run.scenario == 'step':
                     heave = node._deck_target([run.step_time_s - 0.02, run.step_time_s])[:, 0]
                     assert heave.tolist() == [0.0, run.step_height_m]
@@ -171,13 +187,19 @@ def _installed() -> dict[str, tuple[Path, Any]]:
     from hinf_filter.hinf_filter_node import HinfFilterNode
     from stewart_controller.stewart_controller_node import StewartControllerNode
     from wave_predictor.nodes import PredictorNode
+
     files: dict[str, tuple[Path, Any]] = {
         'hinf_filter': (SRC / 'hinf_filter' / 'config' / 'hinf_filter.yaml', HinfFilterNode),
-        'stewart_controller': (SRC / 'stewart_controller' / 'config' / 'stewart_controller.yaml',
-                               StewartControllerNode),
+        'stewart_controller': (
+            SRC / 'stewart_controller' / 'config' / 'stewart_controller.yaml',
+            StewartControllerNode,
+        ),
     }
     for name in PREDICTOR_NAMES:
-        files[name] = (SRC / 'wave_predictor' / 'config' / f'{name}.yaml', functools.partial(PredictorNode, name))
+        files[name] = (
+            SRC / 'wave_predictor' / 'config' / f'{name}.yaml',
+            functools.partial(PredictorNode, name),
+        )
     return files
 
 
@@ -186,8 +208,10 @@ NOT_IN_INSTALLED_FILE: dict[str, str] = {
     'use_sim_time': 'rclpy built-in; a colcon user sets it for the run (the orchestrator writes it)',
     'qos_reliability': "not listed yet (default 'reliable'); for the package owners to add (issue 17)",
     'fk_monitor_period_s': 'stewart_controller: not listed yet; for the package owner to add (issue 17)',
-    **{f'{FAULT_PREFIX}{k}': 'hinf_filter: test-only transport-fault window, off by default (issue 9)'
-       for k in ('drop_probability', 'delay_s', 'start_s', 'duration_s', 'seed')},
+    **{
+        f'{FAULT_PREFIX}{k}': 'hinf_filter: test-only transport-fault window, off by default (issue 9)'
+        for k in ('drop_probability', 'delay_s', 'start_s', 'duration_s', 'seed')
+    },
 }
 
 
@@ -195,13 +219,17 @@ NOT_IN_INSTALLED_FILE: dict[str, str] = {
 def test_installed_params_file_lists_what_its_node_declares(ros_context: Any, name: str) -> None:
     path, cls = _installed()[name]
     data = yaml.safe_load(path.read_text())
-    (node_name, body), = data.items()
+    ((node_name, body),) = data.items()
     listed = set(body['ros__parameters'])
     node = cls(context=ros_context, cli_args=['--ros-args', '--params-file', str(path)])
     try:
-        assert node.get_name() == node_name, f'{path.name} is keyed {node_name!r}: rcl would not apply it'
+        assert node.get_name() == node_name, (
+            f'{path.name} is keyed {node_name!r}: rcl would not apply it'
+        )
         declared = set(node._parameters)
-        assert not listed - declared, f'{path.name}: listed but never declared: {sorted(listed - declared)}'
+        assert not listed - declared, (
+            f'{path.name}: listed but never declared: {sorted(listed - declared)}'
+        )
         missing = declared - listed - RCLPY_BUILTIN - set(NOT_IN_INSTALLED_FILE)
         assert not missing, f'{path.name}: declared but not listed: {sorted(missing)}'
         for key, value in body['ros__parameters'].items():

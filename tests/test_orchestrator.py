@@ -1,4 +1,5 @@
 """Multi-process runs: every node its own process; determinism; loud failure of a dead node."""
+
 from __future__ import annotations
 
 import json
@@ -28,12 +29,20 @@ def _counts(bag_dir: Path) -> dict[str, int]:
 
 def test_same_seed_same_numbers(tmp_path: Path) -> None:
     """Two lockstep runs of one seed give identical metrics and bag message counts."""
-    cfg = load_config(overrides={'run': {'duration_s': 12.0, 'warmup_s': 4.0, 'seed': 11, 'report': False}})
+    cfg = load_config(
+        overrides={'run': {'duration_s': 12.0, 'warmup_s': 4.0, 'seed': 11, 'report': False}}
+    )
     results = []
     for k in range(2):
         m = run_experiment(cfg, tmp_path, run_id=f'det{k}', progress=False, quiet=True)
         assert m['exit_code'] == 0, m.get('error')
-        assert set(m['exit_codes']) == {'recorder', 'wave_sim', 'hinf_filter', 'predictor', 'stewart_controller'}
+        assert set(m['exit_codes']) == {
+            'recorder',
+            'wave_sim',
+            'hinf_filter',
+            'predictor',
+            'stewart_controller',
+        }
         assert all(code == 0 for code in m['exit_codes'].values()), m['exit_codes']
         for role in m['exit_codes']:
             assert (tmp_path / f'det{k}' / 'logs' / f'{role}.log').exists()
@@ -84,4 +93,3 @@ def test_dead_node_fails_the_run_loudly(tmp_path: Path) -> None:
     assert all(code is not None for code in m['exit_codes'].values())
     counts = _counts(tmp_path / 'dead')
     assert counts.get('/deck/pose_true', 0) > 0
-

@@ -7,6 +7,7 @@
 * A reliable subscription never matches a best-effort publisher: the node logs an error naming
   the topic and counts ``incompatible_qos`` on /diagnostics instead of silently starving.
 """
+
 from __future__ import annotations
 
 import time
@@ -47,8 +48,17 @@ def _bag(run_dir: Path) -> tuple[dict[str, int], dict[str, str]]:
 def test_best_effort_graph_gives_the_reliable_numbers(tmp_path: Path) -> None:
     runs = {}
     for rel in ('reliable', 'best_effort'):
-        cfg = load_config(overrides={'run': {'duration_s': DURATION_S, 'warmup_s': 2.0, 'seed': 5,
-                                             'report': False, 'qos_reliability': rel}})
+        cfg = load_config(
+            overrides={
+                'run': {
+                    'duration_s': DURATION_S,
+                    'warmup_s': 2.0,
+                    'seed': 5,
+                    'report': False,
+                    'qos_reliability': rel,
+                }
+            }
+        )
         m = run_experiment(cfg, tmp_path, run_id=rel, progress=False, quiet=True)
         assert m['exit_code'] == 0, m.get('error')
         assert m['legs']['commands_out_of_limits'] == 0
@@ -57,8 +67,16 @@ def test_best_effort_graph_gives_the_reliable_numbers(tmp_path: Path) -> None:
     ticks = int(round(DURATION_S * 50.0)) + 1
     (m_r, c_r, q_r), (m_b, c_b, q_b) = runs['reliable'], runs['best_effort']
     # the recorder subscribed with what was offered (as rosbag2 does)
-    for topic in ('/deck/pose_measured', '/deck/pose_filtered', '/deck/pose_predicted', '/stewart/leg_command'):
-        assert 'RELIABLE' in q_r[topic].upper() and 'BEST_EFFORT' in q_b[topic].upper(), (q_r[topic], q_b[topic])
+    for topic in (
+        '/deck/pose_measured',
+        '/deck/pose_filtered',
+        '/deck/pose_predicted',
+        '/stewart/leg_command',
+    ):
+        assert 'RELIABLE' in q_r[topic].upper() and 'BEST_EFFORT' in q_b[topic].upper(), (
+            q_r[topic],
+            q_b[topic],
+        )
     assert m_r['deadline_misses'] == 0 and c_r['/stewart/leg_command'] == ticks
     # best effort on one host: nothing lost (one message per topic in flight, depth 100), so the
     # same numbers and the same bag counts as the reliable run
@@ -76,8 +94,11 @@ def test_best_effort_config_is_checked() -> None:
 def test_incompatible_qos_is_logged_and_counted(ros_context: object) -> None:
     """A best-effort publisher feeding the (reliable) filter: no match, an error and a count."""
     from hinf_filter.hinf_filter_node import HinfFilterNode
+
     ex = SingleThreadedExecutor(context=ros_context)
-    filt = HinfFilterNode(context=ros_context, parameter_overrides=[Parameter('qos_reliability', value='reliable')])
+    filt = HinfFilterNode(
+        context=ros_context, parameter_overrides=[Parameter('qos_reliability', value='reliable')]
+    )
     peer = Node('qos_peer', context=ros_context)
     pub = peer.create_publisher(PoseStamped, DECK_POSE_MEASURED, data_qos('best_effort'))
     ex.add_node(filt)
@@ -88,9 +109,12 @@ def test_incompatible_qos_is_logged_and_counted(ros_context: object) -> None:
             ex.spin_once(timeout_sec=0.05)
         assert filt.qos_watch.counts[DECK_POSE_MEASURED] >= 1
         assert filt.diagnostics_values()['incompatible_qos'] >= 1
-        assert pub.get_subscription_count() == 0          # DDS did not match them
+        assert pub.get_subscription_count() == 0  # DDS did not match them
         # the same publisher matches a best-effort filter
-        be = HinfFilterNode(context=ros_context, parameter_overrides=[Parameter('qos_reliability', value='best_effort')])
+        be = HinfFilterNode(
+            context=ros_context,
+            parameter_overrides=[Parameter('qos_reliability', value='best_effort')],
+        )
         ex.add_node(be)
         deadline = time.monotonic() + 10.0
         while pub.get_subscription_count() == 0 and time.monotonic() < deadline:

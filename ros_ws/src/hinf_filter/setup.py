@@ -21,8 +21,6 @@ setup(
     description='H-infinity filter design for deck motion (Eq. 4-9) and the filter node.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'hinf_filter_node = hinf_filter.hinf_filter_node:main'
-        ],
+        'console_scripts': ['hinf_filter_node = hinf_filter.hinf_filter_node:main'],
     },
 )

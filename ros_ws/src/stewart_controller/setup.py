@@ -18,7 +18,10 @@ setup(
     zip_safe=True,
     maintainer='wavecomp team',
     maintainer_email='wavecomp@example.org',
-    description='Stewart platform geometry and kinematics (Eq. 1-3), compensation law, leg limits, and the controller node.',
+    description=(
+        'Stewart platform geometry and kinematics (Eq. 1-3), compensation law, leg limits, '
+        'and the controller node.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -23,7 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'wavecomp = wave_bringup.cli:main',
-            'recorder_node = wave_bringup.recorder_node:main'
+            'recorder_node = wave_bringup.recorder_node:main',
         ],
     },
 )

@@ -18,7 +18,10 @@ setup(
     zip_safe=True,
     maintainer='wavecomp team',
     maintainer_email='wavecomp@example.org',
-    description='Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR, oracle), and predictor nodes.',
+    description=(
+        'Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines '
+        '(persistence, AR, oracle), and predictor nodes.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -26,7 +29,7 @@ setup(
             'ar_node = wave_predictor.nodes:ar_main',
             'ar_short_node = wave_predictor.nodes:ar_short_main',
             'persistence_node = wave_predictor.nodes:persistence_main',
-            'oracle_node = wave_predictor.nodes:oracle_main'
+            'oracle_node = wave_predictor.nodes:oracle_main',
         ],
     },
 )

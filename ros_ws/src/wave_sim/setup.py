@@ -18,11 +18,12 @@ setup(
     zip_safe=True,
     maintainer='wavecomp team',
     maintainer_email='wavecomp@example.org',
-    description='PyBullet co-simulation of the sea, ship, 3-DOF wave platform and 6-DOF Stewart platform, with sensor and actuator models.',
+    description=(
+        'PyBullet co-simulation of the sea, ship, 3-DOF wave platform and 6-DOF Stewart '
+        'platform, with sensor and actuator models.'
+    ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            'wave_sim_node = wave_sim.wave_sim_node:main'
-        ],
+        'console_scripts': ['wave_sim_node = wave_sim.wave_sim_node:main'],
     },
 )

@@ -18,11 +18,12 @@ setup(
     zip_safe=True,
     maintainer='wavecomp team',
     maintainer_email='wavecomp@example.org',
-    description='Shared topic contract of the wavecomp graph: config dataclass validation, ROS parameter declaration from dataclasses, pose conversions, diagnostics.',
+    description=(
+        'Shared topic contract of the wavecomp graph: config dataclass validation, ROS parameter '
+        'declaration from dataclasses, pose conversions, diagnostics.'
+    ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            
-        ],
+        'console_scripts': [],
     },
 )

@@ -69,6 +69,7 @@ tightest (at 50 Hz the prewarp factor is 1 - 4e-5, i.e. plain Tustin is almost i
 available for comparison: it is exact only for piecewise-constant inputs, adds about T/2 of lag
 and folds the response above Nyquist.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -112,85 +113,168 @@ class HinfConfig:
     filter, so the same numbers serve heave and the angles.
     """
 
-    form: str = param('lines', doc="'lines' (broad wave model + interference lines, passes DC), "
-                      "'weighted' (the paper-form band-pass: light xi + high-pass interference weight "
-                      "+ bias) or 'paper' (Eq. 4-9 plant only)", choices=('lines', 'weighted', 'paper'))
-    xi: float = param(0.02, 0.005, 1.0, '', "damping of the wave model h(s) (Eq. 6; forms 'weighted', 'paper')")
-    omega0_rad_s: float = param(2.0 * math.pi / BEAUFORT4_PERIOD_S, 0.1, 6.0, 'rad/s',
-                                'dominant wave frequency of the wave model (Eq. 6)')
+    form: str = param(
+        'lines',
+        doc="'lines' (broad wave model + interference lines, passes DC), "
+        "'weighted' (the paper-form band-pass: light xi + high-pass interference weight "
+        "+ bias) or 'paper' (Eq. 4-9 plant only)",
+        choices=('lines', 'weighted', 'paper'),
+    )
+    xi: float = param(
+        0.02, 0.005, 1.0, '', "damping of the wave model h(s) (Eq. 6; forms 'weighted', 'paper')"
+    )
+    omega0_rad_s: float = param(
+        2.0 * math.pi / BEAUFORT4_PERIOD_S,
+        0.1,
+        6.0,
+        'rad/s',
+        'dominant wave frequency of the wave model (Eq. 6)',
+    )
     sigma_w: float = param(1.0, 1e-9, 1e9, 'unit', 'wave intensity sigma_w (Eq. 6); |h(j omega0)|')
-    sigma_v: float = param(0.05, 1e-9, 1e9, 'unit', "white measurement-noise level (forms 'weighted', 'paper')")
-    wave_xi: float = param(1.0, 0.2, 5.0, '', "form 'lines': damping of the broad low-pass wave model")
-    offset_sigma: float = param(0.2, 1e-6, 1e3, 'unit/sqrt(s)',
-                                "form 'lines': random-walk intensity of the deck offset (makes F(0) = 1)")
-    noise_sigma: float = param(0.01, 1e-6, 10.0, 'unit', "form 'lines': white measurement-noise level")
-    lines_hz: tuple[float, ...] = param((0.9, 1.7, 3.3), 0.05, 1000.0, 'Hz',
-                                        "form 'lines': interference lines of the sensor (empty = none)")
-    line_gain: float = param(0.01, 1e-6, 10.0, '',
-                             "form 'lines': drive of each undamped line model: notch width and settling "
-                             "(12 s at 0.9 Hz) vs in-band error")
-    interference_gain: float = param(2.0, 0.0, 1e9, 'unit',
-                                     'k_v of the high-pass interference weighting (0 disables)')
-    interference_corner_hz: float = param(0.6, 0.05, 10.0, 'Hz', 'corner of the interference weighting')
+    sigma_v: float = param(
+        0.05, 1e-9, 1e9, 'unit', "white measurement-noise level (forms 'weighted', 'paper')"
+    )
+    wave_xi: float = param(
+        1.0, 0.2, 5.0, '', "form 'lines': damping of the broad low-pass wave model"
+    )
+    offset_sigma: float = param(
+        0.2,
+        1e-6,
+        1e3,
+        'unit/sqrt(s)',
+        "form 'lines': random-walk intensity of the deck offset (makes F(0) = 1)",
+    )
+    noise_sigma: float = param(
+        0.01, 1e-6, 10.0, 'unit', "form 'lines': white measurement-noise level"
+    )
+    lines_hz: tuple[float, ...] = param(
+        (0.9, 1.7, 3.3),
+        0.05,
+        1000.0,
+        'Hz',
+        "form 'lines': interference lines of the sensor (empty = none)",
+    )
+    line_gain: float = param(
+        0.01,
+        1e-6,
+        10.0,
+        '',
+        "form 'lines': drive of each undamped line model: notch width and settling "
+        "(12 s at 0.9 Hz) vs in-band error",
+    )
+    interference_gain: float = param(
+        2.0, 0.0, 1e9, 'unit', 'k_v of the high-pass interference weighting (0 disables)'
+    )
+    interference_corner_hz: float = param(
+        0.6, 0.05, 10.0, 'Hz', 'corner of the interference weighting'
+    )
     interference_order: int = param(6, 1, 8, '', 'order of the Butterworth interference weighting')
-    bias_sigma: float = param(0.01, 0.0, 1e9, 'unit/sqrt(s)',
-                              'random-walk intensity of the sensor bias model (0 disables)')
+    bias_sigma: float = param(
+        0.01,
+        0.0,
+        1e9,
+        'unit/sqrt(s)',
+        'random-walk intensity of the sensor bias model (0 disables)',
+    )
     gamma_margin: float = param(0.5, 0.01, 1e6, '', 'gamma = (1 + margin) * gamma_min')
-    discretisation: str = param('tustin', doc='tustin (bilinear, prewarped at omega0) or zoh',
-                                choices=('tustin', 'zoh'))
+    discretisation: str = param(
+        'tustin', doc='tustin (bilinear, prewarped at omega0) or zoh', choices=('tustin', 'zoh')
+    )
     sample_dt_s: float = param(0.02, 1e-4, 1.0, 's', 'sample time of the discrete filter')
-    adaptive_omega0: bool = param(True, doc='re-estimate omega0 online (spectral peak of the measurement) and redesign')
+    adaptive_omega0: bool = param(
+        True, doc='re-estimate omega0 online (spectral peak of the measurement) and redesign'
+    )
     adapt_window_s: float = param(180.0, 10.0, 1800.0, 's', 'window of the spectral-peak estimate')
-    adapt_min_s: float = param(60.0, 10.0, 1800.0, 's',
-                               'input needed before the first estimate (the window fills up to adapt_window_s)')
-    adapt_announce_s: float = param(1.0, 0.0, 60.0, 's',
-                                    'a redesign takes effect this long after it is computed and announced '
-                                    '(its delay reaches the controller first)')
+    adapt_min_s: float = param(
+        60.0,
+        10.0,
+        1800.0,
+        's',
+        'input needed before the first estimate (the window fills up to adapt_window_s)',
+    )
+    adapt_announce_s: float = param(
+        1.0,
+        0.0,
+        60.0,
+        's',
+        'a redesign takes effect this long after it is computed and announced '
+        '(its delay reaches the controller first)',
+    )
     adapt_period_s: float = param(20.0, 0.5, 600.0, 's', 'time between omega0 estimates')
-    adapt_smoothing: float = param(0.2, 0.01, 1.0, '', 'weight of a new estimate (exponential smoothing)')
-    adapt_min_change: float = param(0.05, 0.0, 1.0, '', 'relative omega0 change that triggers a redesign')
-    adapt_warmup_s: float = param(30.0, 0.0, 1800.0, 's', 'buffered history replayed into a new design')
-    adapt_blend_s: float = param(5.0, 0.0, 600.0, 's', 'cross-fade time from the old to the new design')
-    adapt_omega_min_rad_s: float = param(2.0 * math.pi * 0.06, 0.1, 6.0, 'rad/s', 'lowest adapted omega0')
-    adapt_omega_max_rad_s: float = param(2.0 * math.pi * 0.30, 0.1, 6.0, 'rad/s', 'highest adapted omega0')
+    adapt_smoothing: float = param(
+        0.2, 0.01, 1.0, '', 'weight of a new estimate (exponential smoothing)'
+    )
+    adapt_min_change: float = param(
+        0.05, 0.0, 1.0, '', 'relative omega0 change that triggers a redesign'
+    )
+    adapt_warmup_s: float = param(
+        30.0, 0.0, 1800.0, 's', 'buffered history replayed into a new design'
+    )
+    adapt_blend_s: float = param(
+        5.0, 0.0, 600.0, 's', 'cross-fade time from the old to the new design'
+    )
+    adapt_omega_min_rad_s: float = param(
+        2.0 * math.pi * 0.06, 0.1, 6.0, 'rad/s', 'lowest adapted omega0'
+    )
+    adapt_omega_max_rad_s: float = param(
+        2.0 * math.pi * 0.30, 0.1, 6.0, 'rad/s', 'highest adapted omega0'
+    )
 
     def __post_init__(self) -> None:
         validate(self)
         nyq = math.pi / self.sample_dt_s
         if self.omega0_rad_s >= 0.5 * nyq:
-            msg = (f'omega0_rad_s: {self.omega0_rad_s:.6g} rad/s is not below half the Nyquist '
-                   f'frequency {0.5 * nyq:.6g} rad/s of sample_dt_s={self.sample_dt_s}')
+            msg = (
+                f'omega0_rad_s: {self.omega0_rad_s:.6g} rad/s is not below half the Nyquist '
+                f'frequency {0.5 * nyq:.6g} rad/s of sample_dt_s={self.sample_dt_s}'
+            )
             raise HinfError(msg)
         if self.form == 'weighted' and 2.0 * math.pi * self.interference_corner_hz >= 0.9 * nyq:
-            msg = (f'interference_corner_hz: {self.interference_corner_hz} Hz must be below 0.9 x '
-                   f'Nyquist ({0.45 / self.sample_dt_s:.6g} Hz)')
+            msg = (
+                f'interference_corner_hz: {self.interference_corner_hz} Hz must be below 0.9 x '
+                f'Nyquist ({0.45 / self.sample_dt_s:.6g} Hz)'
+            )
             raise HinfError(msg)
         if self.form == 'weighted' and self.interference_gain > 0.0:
             corner = 2.0 * math.pi * self.interference_corner_hz
             if self.omega0_rad_s >= corner:
-                msg = (f'omega0_rad_s: {self.omega0_rad_s:.6g} rad/s must be below the interference '
-                       f'corner 2 pi x interference_corner_hz = {corner:.6g} rad/s')
+                msg = (
+                    f'omega0_rad_s: {self.omega0_rad_s:.6g} rad/s must be below the interference '
+                    f'corner 2 pi x interference_corner_hz = {corner:.6g} rad/s'
+                )
                 raise HinfError(msg)
             if self.adaptive_omega0 and self.adapt_omega_max_rad_s >= corner:
-                msg = (f'adapt_omega_max_rad_s: {self.adapt_omega_max_rad_s:.6g} rad/s must be below the '
-                       f'interference corner {corner:.6g} rad/s')
+                msg = (
+                    f'adapt_omega_max_rad_s: {self.adapt_omega_max_rad_s:.6g} rad/s must be below the '
+                    f'interference corner {corner:.6g} rad/s'
+                )
                 raise HinfError(msg)
         if self.form == 'lines':
             # the wave band reaches 1.5 x the highest dominant frequency the design may take
-            w_top = max(self.omega0_rad_s, self.adapt_omega_max_rad_s if self.adaptive_omega0 else 0.0)
+            w_top = max(
+                self.omega0_rad_s, self.adapt_omega_max_rad_s if self.adaptive_omega0 else 0.0
+            )
             f_low = 1.5 * w_top / (2.0 * math.pi)
             for f in self.lines_hz:
                 if 2.0 * math.pi * f >= 0.95 * nyq:
                     msg = f'lines_hz: {f} Hz must be below 0.95 x Nyquist ({0.475 / self.sample_dt_s:.6g} Hz)'
                     raise HinfError(msg)
                 if f <= f_low:
-                    top = 'max(omega0_rad_s, adapt_omega_max_rad_s)' if self.adaptive_omega0 else 'omega0_rad_s'
-                    msg = (f'lines_hz / omega0_rad_s: the line {f} Hz is inside the wave band; it must be above '
-                           f'{f_low:.4g} Hz (1.5 x {top}/2pi)')
+                    top = (
+                        'max(omega0_rad_s, adapt_omega_max_rad_s)'
+                        if self.adaptive_omega0
+                        else 'omega0_rad_s'
+                    )
+                    msg = (
+                        f'lines_hz / omega0_rad_s: the line {f} Hz is inside the wave band; it must be above '
+                        f'{f_low:.4g} Hz (1.5 x {top}/2pi)'
+                    )
                     raise HinfError(msg)
         if self.adapt_omega_min_rad_s >= self.adapt_omega_max_rad_s:
-            msg = (f'adapt_omega_min_rad_s: {self.adapt_omega_min_rad_s} must be below '
-                   f'adapt_omega_max_rad_s={self.adapt_omega_max_rad_s}')
+            msg = (
+                f'adapt_omega_min_rad_s: {self.adapt_omega_min_rad_s} must be below '
+                f'adapt_omega_max_rad_s={self.adapt_omega_max_rad_s}'
+            )
             raise HinfError(msg)
         if self.adapt_omega_max_rad_s >= 0.5 * nyq:
             msg = f'adapt_omega_max_rad_s: {self.adapt_omega_max_rad_s} must be below {0.5 * nyq:.6g} rad/s'
@@ -199,7 +283,9 @@ class HinfConfig:
             msg = f'adapt_warmup_s: {self.adapt_warmup_s} s exceeds adapt_window_s={self.adapt_window_s} s'
             raise HinfError(msg)
         if self.adapt_min_s > self.adapt_window_s:
-            msg = f'adapt_min_s: {self.adapt_min_s} s exceeds adapt_window_s={self.adapt_window_s} s'
+            msg = (
+                f'adapt_min_s: {self.adapt_min_s} s exceeds adapt_window_s={self.adapt_window_s} s'
+            )
             raise HinfError(msg)
 
     @property
@@ -231,7 +317,7 @@ class Plant(NamedTuple):
     sigma_v: float
     states: tuple[str, ...]
     inputs: tuple[str, ...]
-    weight: StateSpace | None       # interference weighting W_v(s) (None for the paper form)
+    weight: StateSpace | None  # interference weighting W_v(s) (None for the paper form)
 
 
 def wave_model_ss(cfg: HinfConfig) -> StateSpace:
@@ -263,7 +349,7 @@ def _balanced(sys: StateSpace) -> StateSpace:
     wo = sla.solve_continuous_lyapunov(a.T, -c.T @ c)
     lc = np.linalg.cholesky(0.5 * (wc + wc.T))
     u, s2, _ = np.linalg.svd(lc.T @ wo @ lc)
-    t = lc @ u @ np.diag(s2 ** -0.25)
+    t = lc @ u @ np.diag(s2**-0.25)
     ti = np.linalg.inv(t)
     return StateSpace(ti @ a @ t, ti @ b, c @ t, d)
 
@@ -276,8 +362,13 @@ def interference_weight_ss(cfg: HinfConfig) -> StateSpace:
     """
     alpha = _tustin_alpha(cfg)
     omega_h = alpha * math.tan(0.5 * 0.99 * math.pi)
-    z, p, k = signal.butter(cfg.interference_order, 2.0 * math.pi * cfg.interference_corner_hz,
-                            btype='high', analog=True, output='zpk')
+    z, p, k = signal.butter(
+        cfg.interference_order,
+        2.0 * math.pi * cfg.interference_corner_hz,
+        btype='high',
+        analog=True,
+        output='zpk',
+    )
     p = np.append(p, -omega_h)
     k = k * cfg.interference_gain * omega_h
     a, b, c, d = signal.zpk2ss(z, p, k)
@@ -318,8 +409,16 @@ def lines_plant_ss(cfg: HinfConfig) -> Plant:
         inputs.append(f'w_line_{j}')
     a = sla.block_diag(*a_blocks)
     b1 = sla.block_diag(*b_blocks)
-    return Plant(a, b1, np.hstack(c1), np.hstack(c2) / cfg.noise_sigma, cfg.noise_sigma,
-                 tuple(states), tuple(inputs), None)
+    return Plant(
+        a,
+        b1,
+        np.hstack(c1),
+        np.hstack(c2) / cfg.noise_sigma,
+        cfg.noise_sigma,
+        tuple(states),
+        tuple(inputs),
+        None,
+    )
 
 
 def plant_ss(cfg: HinfConfig) -> Plant:
@@ -352,12 +451,21 @@ def plant_ss(cfg: HinfConfig) -> Plant:
             inputs.append('n_interference')
     a = sla.block_diag(*a_blocks)
     b1 = sla.block_diag(*b_blocks)
-    return Plant(a, b1, np.hstack(c1), np.hstack(c2) / cfg.sigma_v, cfg.sigma_v,
-                 tuple(states), tuple(inputs), weight)
+    return Plant(
+        a,
+        b1,
+        np.hstack(c1),
+        np.hstack(c2) / cfg.sigma_v,
+        cfg.sigma_v,
+        tuple(states),
+        tuple(inputs),
+        weight,
+    )
 
 
-def riccati_residual(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray, gamma: float,
-                     X: np.ndarray) -> float:
+def riccati_residual(
+    A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray, gamma: float, X: np.ndarray
+) -> float:
     """Relative residual of Eq. 8: ||Res||_F / (2||A X||_F + ||X R X||_F + ||B1 B1^T||_F)."""
     r = _r_matrix(C1, C2, gamma)
     ax = A @ X
@@ -377,8 +485,9 @@ def _hurwitz_margin(m: np.ndarray) -> float:
     return float(np.max(np.linalg.eigvals(m).real))
 
 
-def solve_hinf_riccati(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray,
-                       gamma: float) -> np.ndarray:
+def solve_hinf_riccati(
+    A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray, gamma: float
+) -> np.ndarray:
     """Stabilising solution X of Eq. 8 through the Hamiltonian's stable invariant subspace.
 
     ``A X + X A^T - X (C2^T C2 - gamma^-2 C1^T C1) X + B1 B1^T = 0`` with (unit) measurement noise
@@ -454,8 +563,9 @@ def solve_hinf_riccati(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.nda
     return x
 
 
-def hinf_solvable(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray,
-                  gamma: float) -> bool:
+def hinf_solvable(
+    A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray, gamma: float
+) -> bool:
     """True if :func:`solve_hinf_riccati` admits a solution at ``gamma``."""
     try:
         solve_hinf_riccati(A, B1, C1, C2, gamma)
@@ -464,8 +574,9 @@ def hinf_solvable(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray,
     return True
 
 
-def min_gamma(A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray,
-              rtol: float = 1e-4) -> float:
+def min_gamma(
+    A: np.ndarray, B1: np.ndarray, C1: np.ndarray, C2: np.ndarray, rtol: float = 1e-4
+) -> float:
     """Smallest solvable gamma by geometric bisection, to relative precision ``rtol``.
 
     Returns the upper end of the final bracket (solvable; ``gamma/(1 + rtol)`` is not).
@@ -555,16 +666,16 @@ class HinfDesign:
     plant: Plant
     gamma_min: float
     gamma: float
-    X: np.ndarray                   # (n, n) Riccati solution (Eq. 8)
-    continuous: StateSpace          # (Af, Bf, Cf, Df) (Eq. 9), raw measurement units
-    discrete: StateSpace            # (Ad, Bd, Cd, Dd) for cfg.sample_dt_s
-    riccati_residual: float         # relative, see riccati_residual()
-    gain_f0: float                  # |F(e^{j w0 T})|
-    phase_lag_deg_f0: float         # -arg F at f0 [deg]
-    phase_delay_s: float            # -arg F / omega0 at f0 [s]
-    group_delay_s: float            # -d arg F / d omega at f0 [s]
-    bound_f0_error: float           # H-inf guarantee |1 - F(j w0)| <= gamma / |h(j w0)|
-    bound_stop_gain: float          # H-inf guarantee max |F| for f >= STOP_BAND_HZ
+    X: np.ndarray  # (n, n) Riccati solution (Eq. 8)
+    continuous: StateSpace  # (Af, Bf, Cf, Df) (Eq. 9), raw measurement units
+    discrete: StateSpace  # (Ad, Bd, Cd, Dd) for cfg.sample_dt_s
+    riccati_residual: float  # relative, see riccati_residual()
+    gain_f0: float  # |F(e^{j w0 T})|
+    phase_lag_deg_f0: float  # -arg F at f0 [deg]
+    phase_delay_s: float  # -arg F / omega0 at f0 [s]
+    group_delay_s: float  # -d arg F / d omega at f0 [s]
+    bound_f0_error: float  # H-inf guarantee |1 - F(j w0)| <= gamma / |h(j w0)|
+    bound_stop_gain: float  # H-inf guarantee max |F| for f >= STOP_BAND_HZ
 
     @property
     def order(self) -> int:
@@ -588,12 +699,19 @@ class HinfDesign:
     def summary(self) -> dict[str, float | int | str]:
         """Scalar facts of the design (for diagnostics and reports)."""
         return {
-            'form': self.cfg.form, 'order': self.order, 'omega0_rad_s': self.cfg.omega0_rad_s,
-            'gamma_min': self.gamma_min, 'gamma': self.gamma,
-            'riccati_residual': self.riccati_residual, 'gain_f0_db': 20.0 * math.log10(self.gain_f0),
-            'phase_lag_deg_f0': self.phase_lag_deg_f0, 'phase_delay_s': self.phase_delay_s,
-            'group_delay_s': self.group_delay_s, 'delay_at_f0_s': max(0.0, self.phase_delay_s),
-            'bound_f0_error': self.bound_f0_error, 'bound_stop_gain': self.bound_stop_gain,
+            'form': self.cfg.form,
+            'order': self.order,
+            'omega0_rad_s': self.cfg.omega0_rad_s,
+            'gamma_min': self.gamma_min,
+            'gamma': self.gamma,
+            'riccati_residual': self.riccati_residual,
+            'gain_f0_db': 20.0 * math.log10(self.gain_f0),
+            'phase_lag_deg_f0': self.phase_lag_deg_f0,
+            'phase_delay_s': self.phase_delay_s,
+            'group_delay_s': self.group_delay_s,
+            'delay_at_f0_s': max(0.0, self.phase_delay_s),
+            'bound_f0_error': self.bound_f0_error,
+            'bound_stop_gain': self.bound_stop_gain,
         }
 
 
@@ -611,7 +729,7 @@ def _stop_band_bound(cfg: HinfConfig, plant: Plant, gamma: float) -> float:
         wc = _tustin_alpha(cfg) * np.tan(math.pi * fd * cfg.sample_dt_s)
     else:
         wc = 2.0 * math.pi * fd
-    pw = np.full(fd.shape, plant.sigma_v ** 2)
+    pw = np.full(fd.shape, plant.sigma_v**2)
     if plant.weight is not None:
         pw = pw + np.abs(ss_response(plant.weight, 1j * wc)) ** 2
     if cfg.form == 'weighted' and cfg.bias_sigma > 0.0:
@@ -627,9 +745,13 @@ def design(cfg: HinfConfig) -> HinfDesign:
         HinfError: if the design fails (not solvable, residual above 1e-9, unstable discrete poles).
     """
     plant = plant_ss(cfg)
-    plant = plant._replace(A=_readonly(plant.A), B1=_readonly(plant.B1), C1=_readonly(plant.C1),
-                           C2n=_readonly(plant.C2n),
-                           weight=None if plant.weight is None else StateSpace(*(_readonly(m) for m in plant.weight)))
+    plant = plant._replace(
+        A=_readonly(plant.A),
+        B1=_readonly(plant.B1),
+        C1=_readonly(plant.C1),
+        C2n=_readonly(plant.C2n),
+        weight=None if plant.weight is None else StateSpace(*(_readonly(m) for m in plant.weight)),
+    )
     gmin = min_gamma(plant.A, plant.B1, plant.C1, plant.C2n)
     gamma = (1.0 + cfg.gamma_margin) * gmin
     x = solve_hinf_riccati(plant.A, plant.B1, plant.C1, plant.C2n, gamma)
@@ -650,12 +772,21 @@ def design(cfg: HinfConfig) -> HinfDesign:
     lag = -math.degrees(math.atan2(h0.imag, h0.real))
     gd = float(discrete_group_delay(disc, cfg.sample_dt_s, f0)[0])
     return HinfDesign(
-        cfg=cfg, plant=plant, gamma_min=gmin, gamma=gamma, X=_readonly(x),
+        cfg=cfg,
+        plant=plant,
+        gamma_min=gmin,
+        gamma=gamma,
+        X=_readonly(x),
         continuous=StateSpace(*(_readonly(m) for m in cont)),
         discrete=StateSpace(*(_readonly(m) for m in disc)),
-        riccati_residual=res, gain_f0=abs(h0), phase_lag_deg_f0=lag,
-        phase_delay_s=math.radians(lag) / cfg.omega0_rad_s, group_delay_s=gd,
-        bound_f0_error=gamma / cfg.sigma_w, bound_stop_gain=_stop_band_bound(cfg, plant, gamma))
+        riccati_residual=res,
+        gain_f0=abs(h0),
+        phase_lag_deg_f0=lag,
+        phase_delay_s=math.radians(lag) / cfg.omega0_rad_s,
+        group_delay_s=gd,
+        bound_f0_error=gamma / cfg.sigma_w,
+        bound_stop_gain=_stop_band_bound(cfg, plant, gamma),
+    )
 
 
 #: Wave band over which the delay of the 'lines' form is fitted [Hz] (deck motion lives there).
@@ -689,7 +820,7 @@ def band_delay_s(d: HinfDesign, band_hz: tuple[float, float] = BAND_HZ) -> float
     w = 2.0 * math.pi * f
     w0 = cfg.omega0_rad_s
     xi = cfg.wave_xi if cfg.form == 'lines' else cfg.xi
-    weight = w0 ** 4 / np.abs(w0 * w0 - w * w + 2j * xi * w0 * w) ** 2
+    weight = w0**4 / np.abs(w0 * w0 - w * w + 2j * xi * w0 * w) ** 2
     return float(np.sum(weight * w * phi) / np.sum(weight * w * w))
 
 
@@ -707,8 +838,10 @@ def line_time_constants_s(d: HinfDesign) -> tuple[float, ...]:
     z = np.linalg.eigvals(d.discrete.A)
     z = z[z.imag > 0.0]
     f = np.angle(z) / (2.0 * math.pi * cfg.sample_dt_s)
-    return tuple(float(-cfg.sample_dt_s / math.log(abs(z[int(np.argmin(np.abs(f - fl)))])))
-                 for fl in cfg.lines_hz)
+    return tuple(
+        float(-cfg.sample_dt_s / math.log(abs(z[int(np.argmin(np.abs(f - fl)))])))
+        for fl in cfg.lines_hz
+    )
 
 
 def filter_delay_s(cfg: HinfConfig) -> float:

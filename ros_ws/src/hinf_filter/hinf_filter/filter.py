@@ -28,6 +28,7 @@ channel (heave [m], roll [rad], pitch [rad]), on explicit time stamps::
 
 :class:`ButterworthFilter` has the same interface for a Butterworth low-pass reference.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,10 +38,17 @@ from typing import NamedTuple
 import numpy as np
 from scipy import signal
 
+from hinf_filter.design import (
+    STOP_BAND_GAIN,
+    STOP_BAND_HZ,
+    HinfConfig,
+    HinfDesign,
+    StateSpace,
+    design,
+    filter_delay_s,
+    with_omega0,
+)
 from wavecomp_common.filter_delay import DelayChange
-
-from hinf_filter.design import (STOP_BAND_GAIN, STOP_BAND_HZ, HinfConfig, HinfDesign,
-                                StateSpace, design, filter_delay_s, with_omega0)
 
 N_CHANNELS = 3
 
@@ -70,7 +78,7 @@ class _Lti:
     def step(self, u: float) -> float:
         y = float(self._c @ self.x) + self._d * u
         x = self.sys.A @ self.x + self._b * u
-        if np.all(np.isfinite(x)):          # the state is never corrupted
+        if np.all(np.isfinite(x)):  # the state is never corrupted
             self.x = x
         return y
 
@@ -89,11 +97,13 @@ class FilterStats:
     """Counters of a filter bank."""
 
     updates: int = 0
-    held_time: int = 0          # update() with a non-increasing or non-finite time stamp
-    held_value: int = 0         # channel samples that were not finite
-    resets: int = 0             # explicit reset() plus gap re-initialisations (per call)
+    held_time: int = 0  # update() with a non-increasing or non-finite time stamp
+    held_value: int = 0  # channel samples that were not finite
+    resets: int = 0  # explicit reset() plus gap re-initialisations (per call)
     gap_resets: int = 0
-    bridged_steps: int = 0      # extra steps on interpolated input across short gaps (summed over channels)
+    bridged_steps: int = (
+        0  # extra steps on interpolated input across short gaps (summed over channels)
+    )
     redesigns: int = 0
 
 
@@ -180,7 +190,7 @@ class _BankBase:
                 c.y = self._reset_channel(i, u)
             else:
                 steps = max(1, int(round((t - c.t) / self.dt_s)))
-                for k in range(1, steps):       # bridge a short gap on interpolated input
+                for k in range(1, steps):  # bridge a short gap on interpolated input
                     c.y = self._step_channel(i, c.u + (u - c.u) * k / steps)
                 self.stats.bridged_steps += steps - 1
                 c.y = self._step_channel(i, u)
@@ -198,17 +208,17 @@ class _Adaptive:
         self.cfg = cfg
         self.size = max(8, int(round(cfg.adapt_window_s / cfg.sample_dt_s)))
         self.buf = np.zeros(self.size)
-        self.count = 0                  # samples written since the last clear
-        self.since = 0                  # samples since the last estimate
+        self.count = 0  # samples written since the last clear
+        self.since = 0  # samples since the last estimate
         self.period = max(1, int(round(cfg.adapt_period_s / cfg.sample_dt_s)))
         self.omega_est = cfg.omega0_rad_s
         self.min_count = max(8, min(self.size, int(round(cfg.adapt_min_s / cfg.sample_dt_s))))
-        self.estimated = False          # the first estimate replaces the configured omega0
-        self.old: _Lti | None = None    # previous filter while blending
+        self.estimated = False  # the first estimate replaces the configured omega0
+        self.old: _Lti | None = None  # previous filter while blending
         self.blend_k = 0
         self.blend_n = max(1, int(round(cfg.adapt_blend_s / cfg.sample_dt_s)))
-        self.pending: tuple[_Lti, HinfDesign] | None = None   # announced, not yet in effect
-        self.pending_k = 0              # samples until it takes effect
+        self.pending: tuple[_Lti, HinfDesign] | None = None  # announced, not yet in effect
+        self.pending_k = 0  # samples until it takes effect
         self.announce_n = int(round(cfg.adapt_announce_s / cfg.sample_dt_s))
 
     def push(self, u: float) -> None:
@@ -231,8 +241,9 @@ class _Adaptive:
         return self.buf[idx]
 
 
-def spectral_peak_rad_s(x: np.ndarray, dt_s: float, omega_min: float, omega_max: float,
-                        segment_s: float = 60.0) -> float | None:
+def spectral_peak_rad_s(
+    x: np.ndarray, dt_s: float, omega_min: float, omega_max: float, segment_s: float = 60.0
+) -> float | None:
     """Dominant angular frequency [rad/s] of record ``x`` within [omega_min, omega_max].
 
     Welch estimate (Hann segments of ``segment_s``, 50 % overlap, linear detrend, zero-padded x4)
@@ -244,8 +255,15 @@ def spectral_peak_rad_s(x: np.ndarray, dt_s: float, omega_min: float, omega_max:
     if n < 16:
         return None
     nfft = 1 << int(math.ceil(math.log2(4 * nseg)))
-    f, p = signal.welch(x, fs=1.0 / dt_s, window='hann', nperseg=nseg, noverlap=nseg // 2,
-                        nfft=nfft, detrend='linear')
+    f, p = signal.welch(
+        x,
+        fs=1.0 / dt_s,
+        window='hann',
+        nperseg=nseg,
+        noverlap=nseg // 2,
+        nfft=nfft,
+        detrend='linear',
+    )
     w = 2.0 * math.pi * f
     band = np.nonzero((w >= omega_min) & (w <= omega_max))[0]
     if band.size < 3 or not np.any(p[band] > 0.0):
@@ -269,7 +287,9 @@ class HinfFilterBank(_BankBase):
         n_channels: number of channels (3: heave, roll, pitch).
     """
 
-    def __init__(self, cfg: HinfConfig, gap_reset_s: float = 0.5, n_channels: int = N_CHANNELS) -> None:
+    def __init__(
+        self, cfg: HinfConfig, gap_reset_s: float = 0.5, n_channels: int = N_CHANNELS
+    ) -> None:
         super().__init__(cfg.sample_dt_s, gap_reset_s, n_channels)
         self.cfg = cfg
         base = design(cfg)
@@ -277,7 +297,7 @@ class HinfFilterBank(_BankBase):
         self._f = [_Lti(base.discrete) for _ in range(self.n)]
         self._ad = [_Adaptive(cfg) for _ in range(self.n)] if cfg.adaptive_omega0 else None
         self._delays = [filter_delay_s(cfg)] * self.n
-        self.delay_events: list[DelayChange] = []    # announced redesigns, oldest first
+        self.delay_events: list[DelayChange] = []  # announced redesigns, oldest first
 
     @property
     def designs(self) -> tuple[HinfDesign, ...]:
@@ -304,13 +324,13 @@ class HinfFilterBank(_BankBase):
         if self._ad is None:
             return y
         ad = self._ad[i]
-        if ad.old is not None:                        # cross-fade old -> new
+        if ad.old is not None:  # cross-fade old -> new
             ad.blend_k += 1
             lam = min(1.0, ad.blend_k / ad.blend_n)
             y = (1.0 - lam) * ad.old.step(u) + lam * y
             if lam >= 1.0:
                 ad.old = None
-        if ad.pending is not None:                    # announced: runs beside the current filter
+        if ad.pending is not None:  # announced: runs beside the current filter
             f_new, d_new = ad.pending
             f_new.step(u)
             ad.pending_k -= 1
@@ -328,8 +348,12 @@ class HinfFilterBank(_BankBase):
     def _adapt(self, i: int) -> None:
         """Re-estimate omega0 of channel i; announce a redesign if it moved enough."""
         ad, cfg = self._ad[i], self.cfg
-        w = spectral_peak_rad_s(ad.history(cfg.adapt_window_s), cfg.sample_dt_s,
-                                cfg.adapt_omega_min_rad_s, cfg.adapt_omega_max_rad_s)
+        w = spectral_peak_rad_s(
+            ad.history(cfg.adapt_window_s),
+            cfg.sample_dt_s,
+            cfg.adapt_omega_min_rad_s,
+            cfg.adapt_omega_max_rad_s,
+        )
         if w is None:
             return
         if ad.estimated:
@@ -343,16 +367,19 @@ class HinfFilterBank(_BankBase):
         new = design(new_cfg)
         hist = ad.history(cfg.adapt_warmup_s)
         f_new = _Lti(new.discrete, float(hist[0]) if hist.size else 0.0)
-        for u in hist:                                # warm start on the buffered input
+        for u in hist:  # warm start on the buffered input
             f_new.step(float(u))
         c = self._ch[i]
-        t_now = c.t if c.t is not None else 0.0       # stamp of the previous sample of this channel
+        t_now = c.t if c.t is not None else 0.0  # stamp of the previous sample of this channel
         old_delay, new_delay = self._delays[i], filter_delay_s(new_cfg)
         self._delays[i] = new_delay
         # this sample is the first of the countdown; the new filter is in from sample announce_n
         t_start = t_now + (ad.announce_n + 1) * cfg.sample_dt_s
-        self.delay_events.append(DelayChange(i, t_start, ad.blend_n * cfg.sample_dt_s, old_delay, new_delay,
-                                             float(ad.omega_est)))
+        self.delay_events.append(
+            DelayChange(
+                i, t_start, ad.blend_n * cfg.sample_dt_s, old_delay, new_delay, float(ad.omega_est)
+            )
+        )
         if ad.announce_n <= 0:
             ad.old, ad.blend_k = self._f[i], 0
             self._f[i], self._designs[i] = f_new, new
@@ -370,9 +397,14 @@ class ButterworthDesign(NamedTuple):
     sos: np.ndarray
 
 
-def butterworth_reference(dt_s: float, f0_hz: float, stop_hz: float = STOP_BAND_HZ,
-                          stop_gain: float = STOP_BAND_GAIN, pass_tol_db: float = 1.0,
-                          max_order: int = 12) -> ButterworthDesign:
+def butterworth_reference(
+    dt_s: float,
+    f0_hz: float,
+    stop_hz: float = STOP_BAND_HZ,
+    stop_gain: float = STOP_BAND_GAIN,
+    pass_tol_db: float = 1.0,
+    max_order: int = 12,
+) -> ButterworthDesign:
     """Lowest-order digital Butterworth low-pass with |H| <= stop_gain for f >= stop_hz.
 
     The cutoff is placed so that |H(stop_hz)| = 0.98 stop_gain (the digital Butterworth is
@@ -380,12 +412,15 @@ def butterworth_reference(dt_s: float, f0_hz: float, stop_hz: float = STOP_BAND_
     ``f0_hz`` is within ``pass_tol_db`` — the least-lag Butterworth meeting the same spec.
     """
     from scipy.optimize import brentq
+
     fs = 1.0 / dt_s
     target = 0.98 * stop_gain
     for order in range(1, max_order + 1):
+
         def excess(fc: float, n: int = order) -> float:
             b, a = signal.butter(n, fc, fs=fs)
             return abs(signal.freqz(b, a, [stop_hz], fs=fs)[1][0]) - target
+
         lo, hi = 1e-3 * stop_hz, stop_hz * (1.0 - 1e-9)
         if excess(lo) > 0.0 or excess(hi) < 0.0:
             continue
@@ -403,8 +438,13 @@ def butterworth_reference(dt_s: float, f0_hz: float, stop_hz: float = STOP_BAND_
 class ButterworthFilter(_BankBase):
     """Butterworth low-pass reference with the interface of :class:`HinfFilterBank`."""
 
-    def __init__(self, bw: ButterworthDesign, dt_s: float, gap_reset_s: float = 0.5,
-                 n_channels: int = N_CHANNELS) -> None:
+    def __init__(
+        self,
+        bw: ButterworthDesign,
+        dt_s: float,
+        gap_reset_s: float = 0.5,
+        n_channels: int = N_CHANNELS,
+    ) -> None:
         super().__init__(dt_s, gap_reset_s, n_channels)
         self.design = bw
         self._f = [_Lti(bw.discrete) for _ in range(self.n)]

@@ -34,6 +34,7 @@ Parameters: ``design.*`` (every :class:`~hinf_filter.design.HinfConfig` field, w
 back at runtime) and ``gap_reset_s``. /diagnostics once per second of node (sim) time: counts,
 gamma, gamma_min, delay/lag/gain at f0, group delay, the current omega0 per channel.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,9 +52,14 @@ from rclpy.parameter import Parameter
 from hinf_filter.design import HinfConfig, design, filter_delay_s
 from hinf_filter.filter import HinfFilterBank
 from wavecomp_common.config import param, validate
-from wavecomp_common.contract import DECK_POSE_FILTERED, DECK_POSE_MEASURED, FILTER_DELAY, FILTER_DELAY_QOS
-from wavecomp_common.filter_delay import fill_status
+from wavecomp_common.contract import (
+    DECK_POSE_FILTERED,
+    DECK_POSE_MEASURED,
+    FILTER_DELAY,
+    FILTER_DELAY_QOS,
+)
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
+from wavecomp_common.filter_delay import fill_status
 from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import DOF_NAMES, hrp_of, pose_to_vector, vector_to_pose, with_hrp
 from wavecomp_common.ros_params import declare_config
@@ -68,9 +74,16 @@ class HinfNodeConfig:
     """Node-level switches of the filter node (not part of the design)."""
 
     bypass: bool = param(False, doc='publish the measurement unfiltered (experiments)')
-    gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises')
-    frozen_after_s: float = param(0.2, 0.0, 60.0, 's',
-                                  'a measurement unchanged (bit for bit) for this long is a frozen sensor (0 = off)')
+    gap_reset_s: float = param(
+        0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises'
+    )
+    frozen_after_s: float = param(
+        0.2,
+        0.0,
+        60.0,
+        's',
+        'a measurement unchanged (bit for bit) for this long is a frozen sensor (0 = off)',
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -80,8 +93,12 @@ class HinfNodeConfig:
 class TransportFaultConfig:
     """Injected transport faults on /deck/pose_filtered (issue 9; all off by default)."""
 
-    drop_probability: float = param(0.0, 0.0, 1.0, '', 'probability an output inside the window is dropped')
-    delay_s: float = param(0.0, 0.0, 10.0, 's', 'wall-time delay of each callback inside the window (slow node)')
+    drop_probability: float = param(
+        0.0, 0.0, 1.0, '', 'probability an output inside the window is dropped'
+    )
+    delay_s: float = param(
+        0.0, 0.0, 10.0, 's', 'wall-time delay of each callback inside the window (slow node)'
+    )
     start_s: float = param(0.0, 0.0, 86400.0, 's', 'window start (input stamp, sim time)')
     duration_s: float = param(0.0, 0.0, 86400.0, 's', 'window length (0 = off)')
     seed: int = param(0, 0, 2**32 - 1, '', 'seed of the drop decisions (np.random.default_rng)')
@@ -104,18 +121,24 @@ class HinfFilterNode(Node):
         self.bypass = self.node_cfg.bypass
         self.bank = HinfFilterBank(self.cfg, gap_reset_s=self.node_cfg.gap_reset_s)
         self.design = design(self.cfg)
-        self.delay_s = filter_delay_s(self.cfg)    # the initial design's delay (orchestrator: lead time)
+        self.delay_s = filter_delay_s(
+            self.cfg
+        )  # the initial design's delay (orchestrator: lead time)
         self.rejections = Rejections(self)
         self.accepted = 0
         self.published = 0
         self.invalid_outputs = 0
         self.frozen_episodes = 0
         self._frozen_ns = round(self.node_cfg.frozen_after_s * NS)
-        self._raw_prev: tuple[float, ...] | None = None    # previous measurement, for the freeze check
-        self._same_since_ns: int | None = None              # stamp since which it has not changed (set with _raw_prev)
+        self._raw_prev: tuple[float, ...] | None = (
+            None  # previous measurement, for the freeze check
+        )
+        self._same_since_ns: int | None = (
+            None  # stamp since which it has not changed (set with _raw_prev)
+        )
         self._frozen = False
         self._t0_ns: int | None = None
-        self._last_ns: int | None = None      # last handled stamp (accepted or answered)
+        self._last_ns: int | None = None  # last handled stamp (accepted or answered)
         self._rej_at_last_diag = 0
         self.qos_watch = QosWatch(self)
         self.pub = self.qos_watch.publisher(PoseStamped, DECK_POSE_FILTERED)
@@ -130,7 +153,8 @@ class HinfFilterNode(Node):
             f"H-inf filter ({self.cfg.form}, {s['order']} states): f0 {self.cfg.f0_hz:.4f} Hz, "
             f"gamma {s['gamma']:.4g} (min {s['gamma_min']:.4g}), gain {s['gain_f0_db']:+.2f} dB, "
             f"lag {s['phase_lag_deg_f0']:+.2f} deg at f0, delay {self.delay_s:.3f} s, "
-            f"bypass={self.bypass}, adaptive_omega0={self.cfg.adaptive_omega0}")
+            f"bypass={self.bypass}, adaptive_omega0={self.cfg.adaptive_omega0}"
+        )
 
     # ---------------------------------------------------------------- input
     def _on_pose(self, msg: PoseStamped) -> None:
@@ -141,7 +165,9 @@ class HinfFilterNode(Node):
         if verdict:
             return
         if self._is_frozen(msg, t_ns):
-            self.rejections.reject('frozen', f'measurement unchanged since stamp {self._same_since_ns} ns')
+            self.rejections.reject(
+                'frozen', f'measurement unchanged since stamp {self._same_since_ns} ns'
+            )
             self._answer_invalid(msg, t_ns)
             return
         if self._t0_ns is None:
@@ -166,7 +192,7 @@ class HinfFilterNode(Node):
         out = DiagnosticArray()
         out.header.stamp = msg.header.stamp
         t0_s = self._t0_ns / NS
-        for ev in self.bank.delay_events[self.delay_announced:]:
+        for ev in self.bank.delay_events[self.delay_announced :]:
             st = DiagnosticStatus()
             fill_status(st, KeyValue, ev._replace(t_start_s=ev.t_start_s + t0_s), 'hinf_filter')
             out.status.append(st)
@@ -180,24 +206,32 @@ class HinfFilterNode(Node):
             return False
         p, o = msg.pose.position, msg.pose.orientation
         raw = (p.x, p.y, p.z, o.x, o.y, o.z, o.w)
-        if raw != self._raw_prev:                 # also the first sample (_raw_prev None)
+        if raw != self._raw_prev:  # also the first sample (_raw_prev None)
             if self._frozen:
                 frozen_s = (t_ns - self._same_since_ns) / NS
                 self._frozen = False
-                reinit = '; filter re-initialised from fresh data' if frozen_s > self.node_cfg.gap_reset_s else ''
-                self.get_logger().warning(f'sensor live again after {frozen_s:.2f} s frozen{reinit}')
+                reinit = (
+                    '; filter re-initialised from fresh data'
+                    if frozen_s > self.node_cfg.gap_reset_s
+                    else ''
+                )
+                self.get_logger().warning(
+                    f'sensor live again after {frozen_s:.2f} s frozen{reinit}'
+                )
                 self._publish_diagnostics()
             self._raw_prev = raw
             self._same_since_ns = t_ns
             return False
-        assert self._same_since_ns is not None     # set together with _raw_prev
+        assert self._same_since_ns is not None  # set together with _raw_prev
         if t_ns - self._same_since_ns < self._frozen_ns:
             return False
         if not self._frozen:
             self._frozen = True
             self.frozen_episodes += 1
-            self.get_logger().error(f'sensor frozen: measurement unchanged for {(t_ns - self._same_since_ns) / NS:.2f} s '
-                                    f'(frozen_after_s {self.node_cfg.frozen_after_s} s); answering with invalid samples')
+            self.get_logger().error(
+                f'sensor frozen: measurement unchanged for {(t_ns - self._same_since_ns) / NS:.2f} s '
+                f'(frozen_after_s {self.node_cfg.frozen_after_s} s); answering with invalid samples'
+            )
             self._publish_diagnostics()
         return True
 
@@ -207,7 +241,9 @@ class HinfFilterNode(Node):
         out.header = msg.header
         nan = math.nan
         out.pose.position.x = out.pose.position.y = out.pose.position.z = nan
-        out.pose.orientation.x = out.pose.orientation.y = out.pose.orientation.z = out.pose.orientation.w = nan
+        out.pose.orientation.x = out.pose.orientation.y = out.pose.orientation.z = (
+            out.pose.orientation.w
+        ) = nan
         self._last_ns = t_ns
         self.invalid_outputs += 1
         self._publish(out)
@@ -234,8 +270,10 @@ class HinfFilterNode(Node):
                 if p.type_ != Parameter.Type.BOOL:
                     return SetParametersResult(successful=False, reason='bypass: expected a bool')
             elif p.name == 'gap_reset_s' or p.name.startswith(DESIGN_PREFIX):
-                return SetParametersResult(successful=False,
-                                           reason=f'{p.name}: restart the node to change the filter design')
+                return SetParametersResult(
+                    successful=False,
+                    reason=f'{p.name}: restart the node to change the filter design',
+                )
         for p in params:
             if p.name == 'bypass':
                 self.bypass = bool(p.value)
@@ -249,18 +287,26 @@ class HinfFilterNode(Node):
         st = self.bank.stats
         d = self.bank.designs[0]
         vals: dict[str, object] = {
-            'accepted': self.accepted, 'published': self.published, 'invalid_outputs': self.invalid_outputs,
-            'sensor_frozen': self._frozen, 'frozen_episodes': self.frozen_episodes,
-            'rejected_total': self.rejections.total, 'bypass': self.bypass, 'form': self.cfg.form,
+            'accepted': self.accepted,
+            'published': self.published,
+            'invalid_outputs': self.invalid_outputs,
+            'sensor_frozen': self._frozen,
+            'frozen_episodes': self.frozen_episodes,
+            'rejected_total': self.rejections.total,
+            'bypass': self.bypass,
+            'form': self.cfg.form,
             'qos_reliability': self.qos_watch.config.qos_reliability,
             'incompatible_qos': self.qos_watch.incompatible_total,
-            'gamma': f'{d.gamma:.6g}', 'gamma_min': f'{d.gamma_min:.6g}',
+            'gamma': f'{d.gamma:.6g}',
+            'gamma_min': f'{d.gamma_min:.6g}',
             'delay_at_f0_s': f'{max(0.0, d.phase_delay_s):.6f}',
             'group_delay_at_f0_s': f'{d.group_delay_s:.4f}',
             'lag_at_f0_deg': f'{d.phase_lag_deg_f0:.4f}',
             'gain_at_f0_db': f'{20.0 * math.log10(d.gain_f0):.4f}',
             'riccati_residual': f'{d.riccati_residual:.3e}',
-            'resets': st.resets, 'gap_resets': st.gap_resets, 'redesigns': st.redesigns,
+            'resets': st.resets,
+            'gap_resets': st.gap_resets,
+            'redesigns': st.redesigns,
             'delay_changes_announced': self.delay_announced,
         }
         for reason, n in sorted(self.rejections.counts.items()):

@@ -8,6 +8,7 @@ design promises in docs/hinf_filter.md (3.2 % worst seen, at f0 = 0.3 Hz and 0.5
 checks allow for the notch's finite settling time (they start after 20 s) and state their bound
 at each assert.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -17,9 +18,19 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from hinf_filter.design import (BAND_HZ, HinfConfig, StateSpace, band_delay_s, design, filter_delay_s,
-                                line_time_constants_s, pass_band_max_hz, plant_ss, prewarp_hz,
-                                solve_hinf_riccati)
+from hinf_filter.design import (
+    BAND_HZ,
+    HinfConfig,
+    StateSpace,
+    band_delay_s,
+    design,
+    filter_delay_s,
+    line_time_constants_s,
+    pass_band_max_hz,
+    plant_ss,
+    prewarp_hz,
+    solve_hinf_riccati,
+)
 from hinf_filter.filter import HinfFilterBank
 from wavecomp_common.filter_delay import DelayChange, scheduled_delay_s
 
@@ -51,7 +62,7 @@ def test_over_the_wave_band_the_filter_is_a_pure_delay_within_3_5_percent(f0: fl
     h = design(cfg).response(f)
     err = np.abs(h * np.exp(2j * math.pi * f * tau) - 1.0)
     assert np.max(err) <= 0.035
-    assert 0.0 <= tau <= 0.05                         # tens of milliseconds, not the band-pass's seconds
+    assert 0.0 <= tau <= 0.05  # tens of milliseconds, not the band-pass's seconds
 
 
 def test_band_delay_of_a_pure_discrete_delay_is_that_delay() -> None:
@@ -68,11 +79,13 @@ def test_lines_plant_kalman_limit_matches_scipy_care() -> None:
     """gamma -> inf: the H-infinity gain of the lines plant equals the Kalman gain of scipy's CARE."""
     p = plant_ss(_cfg(0.2532))
     c2 = p.C2n * p.sigma_v
-    rn = np.array([[p.sigma_v ** 2]])
+    rn = np.array([[p.sigma_v**2]])
     pc = sla.solve_continuous_are(p.A.T, c2.T, p.B1 @ p.B1.T, rn)
-    l_care = pc @ c2.T / p.sigma_v ** 2
+    l_care = pc @ c2.T / p.sigma_v**2
     x = solve_hinf_riccati(p.A, p.B1, p.C1, p.C2n, 1e8)
-    np.testing.assert_allclose(x @ p.C2n.T / p.sigma_v, l_care, rtol=1e-6, atol=1e-9 * np.abs(l_care).max())
+    np.testing.assert_allclose(
+        x @ p.C2n.T / p.sigma_v, l_care, rtol=1e-6, atol=1e-9 * np.abs(l_care).max()
+    )
 
 
 def test_prewarp_lands_the_line_on_the_discrete_frequency() -> None:
@@ -93,20 +106,23 @@ def test_pass_band_ends_below_the_lowest_line() -> None:
 
 def test_lines_inside_the_wave_band_are_refused_naming_both_fields() -> None:
     from hinf_filter.design import HinfError
+
     with pytest.raises(HinfError, match='lines_hz / omega0_rad_s'):
-        _cfg(0.65)                                  # the 0.9 Hz line is below 1.5 x 0.65 Hz
+        _cfg(0.65)  # the 0.9 Hz line is below 1.5 x 0.65 Hz
 
 
 def _bank_run(cfg: HinfConfig, u: np.ndarray) -> np.ndarray:
     bank = HinfFilterBank(cfg, gap_reset_s=0.5, n_channels=1)
-    return np.array([bank.update(k * DT, u[k:k + 1])[0] for k in range(u.size)])
+    return np.array([bank.update(k * DT, u[k : k + 1])[0] for k in range(u.size)])
 
 
 def test_a_step_goes_through_and_lines_are_removed_in_the_time_domain() -> None:
     cfg = _cfg(0.2532)
     t = np.arange(int(100 / DT)) * DT
     rng = np.random.default_rng(13)
-    lines = sum(0.05 * np.sin(2 * math.pi * f * t + rng.uniform(0, 2 * math.pi)) for f in cfg.lines_hz)
+    lines = sum(
+        0.05 * np.sin(2 * math.pi * f * t + rng.uniform(0, 2 * math.pi)) for f in cfg.lines_hz
+    )
     step = np.where(t >= 60.0, 0.5, 0.0)
     y = _bank_run(cfg, step + lines)
     late = t >= 80.0
@@ -150,20 +166,23 @@ def test_a_broadband_deck_comes_out_delayed_by_the_stated_delay() -> None:
     rng = np.random.default_rng(7)
     t = np.arange(int(200 / DT)) * DT
     f = np.linspace(0.08, 0.5, 80)
-    s = f ** -5 * np.exp(-1.25 * (0.25 / f) ** 4)
+    s = f**-5 * np.exp(-1.25 * (0.25 / f) ** 4)
     amp = np.sqrt(2 * s * (f[1] - f[0]))
-    amp *= 0.5 / math.sqrt(np.sum(amp ** 2) / 2)
+    amp *= 0.5 / math.sqrt(np.sum(amp**2) / 2)
     ph = rng.uniform(0, 2 * math.pi, f.size)
     tau = filter_delay_s(cfg)
     wave = np.sin(2 * math.pi * f[None, :] * t[:, None] + ph) @ amp
     wave_late = np.sin(2 * math.pi * f[None, :] * (t[:, None] - tau) + ph) @ amp
     noise_std = 0.005
-    meas = wave + sum(0.02 * np.sin(2 * math.pi * fl * t + rng.uniform(0, 6.3)) for fl in cfg.lines_hz) \
+    meas = (
+        wave
+        + sum(0.02 * np.sin(2 * math.pi * fl * t + rng.uniform(0, 6.3)) for fl in cfg.lines_hz)
         + rng.normal(0, noise_std, t.size)
+    )
     y = _bank_run(cfg, meas)
     k0 = int(30 / DT)
     assert np.std(y[k0:] - wave_late[k0:]) <= 1.5 * noise_std
-    assert np.std(meas[k0:] - wave[k0:]) >= 4 * noise_std        # the raw error is line-dominated
+    assert np.std(meas[k0:] - wave[k0:]) >= 4 * noise_std  # the raw error is line-dominated
 
 
 def test_scheduled_delay_is_piecewise_linear_across_a_cross_fade() -> None:
@@ -178,19 +197,27 @@ def test_scheduled_delay_is_piecewise_linear_across_a_cross_fade() -> None:
 def test_an_online_redesign_is_announced_before_it_takes_effect() -> None:
     """Start at f0 = 0.18 Hz on a deck peaked at 0.30 Hz: after adapt_min_s the estimate moves,
     a DelayChange is recorded adapt_announce_s ahead, and the output does not change before it."""
-    cfg = HinfConfig(omega0_rad_s=2 * math.pi * 0.18, adapt_min_s=30.0, adapt_period_s=5.0,
-                     adapt_announce_s=1.0, adapt_blend_s=2.0)
+    cfg = HinfConfig(
+        omega0_rad_s=2 * math.pi * 0.18,
+        adapt_min_s=30.0,
+        adapt_period_s=5.0,
+        adapt_announce_s=1.0,
+        adapt_blend_s=2.0,
+    )
     fixed = dataclasses.replace(cfg, adaptive_omega0=False)
     rng = np.random.default_rng(3)
     t = np.arange(int(45 / DT)) * DT
     f = np.linspace(0.25, 0.35, 30)
-    u = np.sin(2 * math.pi * f[None, :] * t[:, None] + rng.uniform(0, 6.3, f.size)).sum(axis=1) * 0.1
+    u = (
+        np.sin(2 * math.pi * f[None, :] * t[:, None] + rng.uniform(0, 6.3, f.size)).sum(axis=1)
+        * 0.1
+    )
     bank = HinfFilterBank(cfg, gap_reset_s=0.5, n_channels=1)
     ref = HinfFilterBank(fixed, gap_reset_s=0.5, n_channels=1)
     y, yr, seen_at = [], [], None
     for k, tk in enumerate(t):
-        y.append(bank.update(tk, u[k:k + 1])[0])
-        yr.append(ref.update(tk, u[k:k + 1])[0])
+        y.append(bank.update(tk, u[k : k + 1])[0])
+        yr.append(ref.update(tk, u[k : k + 1])[0])
         if bank.delay_events and seen_at is None:
             seen_at = tk
     assert seen_at is not None and bank.stats.redesigns >= 1
@@ -201,5 +228,7 @@ def test_an_online_redesign_is_announced_before_it_takes_effect() -> None:
     assert 2 * math.pi * 0.25 <= ev.omega0_rad_s <= 2 * math.pi * 0.35
     y, yr = np.array(y), np.array(yr)
     until = t <= ev.t_start_s + 1e-9
-    np.testing.assert_array_equal(y[until], yr[until])            # nothing changes before t_start
-    assert np.max(np.abs(np.diff(y[t > ev.t_start_s - 1]))) <= 3 * np.max(np.abs(np.diff(yr)))  # no jump
+    np.testing.assert_array_equal(y[until], yr[until])  # nothing changes before t_start
+    assert np.max(np.abs(np.diff(y[t > ev.t_start_s - 1]))) <= 3 * np.max(
+        np.abs(np.diff(yr))
+    )  # no jump

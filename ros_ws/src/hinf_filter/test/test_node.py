@@ -2,6 +2,7 @@
 bad input (NaN, Inf, zero quaternion, reversed and duplicate stamps), gaps, bypass, diagnostics,
 parameters. Every spin loop is bounded by a wall-clock deadline.
 """
+
 from __future__ import annotations
 
 import math
@@ -42,8 +43,12 @@ class Harness:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.ex.add_node(self.peer)
-        self.spin_until(lambda: self.pub.get_subscription_count() > 0
-                        and self.node.pub.get_subscription_count() > 0, 10.0)
+        self.spin_until(
+            lambda: (
+                self.pub.get_subscription_count() > 0 and self.node.pub.get_subscription_count() > 0
+            ),
+            10.0,
+        )
 
     def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
         end = time.monotonic() + timeout_s
@@ -59,15 +64,23 @@ class Harness:
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.02)
 
-    def send(self, t_ns: int, xyz: tuple[float, float, float], rpy: tuple[float, float, float],
-             quat: tuple[float, float, float, float] | None = None, wait: bool = True) -> None:
+    def send(
+        self,
+        t_ns: int,
+        xyz: tuple[float, float, float],
+        rpy: tuple[float, float, float],
+        quat: tuple[float, float, float, float] | None = None,
+        wait: bool = True,
+    ) -> None:
         n = len(self.out)
         m = PoseStamped()
         m.header.frame_id = 'world'
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, NS)
         m.pose.position.x, m.pose.position.y, m.pose.position.z = xyz
         q = quat if quat is not None else quat_from_rpy(*rpy)
-        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (float(v) for v in q)
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (
+            float(v) for v in q
+        )
         self.pub.publish(m)
         if wait:
             assert self.spin_until(lambda: len(self.out) > n), f'no output for stamp {t_ns}'
@@ -88,6 +101,7 @@ def harness(ros_context: object) -> Iterator[Callable[..., Harness]]:
         h = Harness(ros_context, overrides)
         made.append(h)
         return h
+
     try:
         yield make
     finally:
@@ -97,8 +111,16 @@ def harness(ros_context: object) -> Iterator[Callable[..., Harness]]:
 
 def _sample(k: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     t = k * DT_NS / NS
-    xyz = (0.1 + 0.01 * k, -0.2, 0.4 * math.sin(2 * math.pi * 0.2 * t) + 0.05 * math.sin(2 * math.pi * 1.7 * t))
-    rpy = (0.03 * math.sin(2 * math.pi * 0.18 * t), 0.02 * math.cos(2 * math.pi * 0.21 * t), 0.3 + 0.001 * k)
+    xyz = (
+        0.1 + 0.01 * k,
+        -0.2,
+        0.4 * math.sin(2 * math.pi * 0.2 * t) + 0.05 * math.sin(2 * math.pi * 1.7 * t),
+    )
+    rpy = (
+        0.03 * math.sin(2 * math.pi * 0.18 * t),
+        0.02 * math.cos(2 * math.pi * 0.21 * t),
+        0.3 + 0.001 * k,
+    )
     return xyz, rpy
 
 
@@ -112,7 +134,9 @@ def _stamp_ns(msg: PoseStamped) -> int:
     return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
-def test_one_output_per_input_same_header_hrp_filtered_rest_passed(harness: Callable[..., Harness]) -> None:
+def test_one_output_per_input_same_header_hrp_filtered_rest_passed(
+    harness: Callable[..., Harness],
+) -> None:
     h = harness()
     ref = HinfFilterBank(HinfConfig(), gap_reset_s=0.5)
     for k in range(60):
@@ -122,15 +146,16 @@ def test_one_output_per_input_same_header_hrp_filtered_rest_passed(harness: Call
         got = h.out[-1]
         assert _stamp_ns(got) == T0_NS + k * DT_NS and got.header.frame_id == 'world'
         v = pose_to_vector(got.pose)
-        np.testing.assert_allclose(v[[2, 3, 4]], exp, atol=1e-9)          # heave, roll, pitch filtered
-        np.testing.assert_allclose(v[[0, 1]], xyz[:2], atol=1e-12)        # x, y passed through
-        assert v[5] == pytest.approx(rpy[2], abs=1e-9)                     # yaw passed through
+        np.testing.assert_allclose(v[[2, 3, 4]], exp, atol=1e-9)  # heave, roll, pitch filtered
+        np.testing.assert_allclose(v[[0, 1]], xyz[:2], atol=1e-12)  # x, y passed through
+        assert v[5] == pytest.approx(rpy[2], abs=1e-9)  # yaw passed through
     h.settle(0.2)
     assert len(h.out) == 60 and h.node.accepted == 60 and h.node.rejections.total == 0
 
 
 def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
-        harness: Callable[..., Harness]) -> None:
+    harness: Callable[..., Harness],
+) -> None:
     h = harness()
     ref = HinfFilterBank(HinfConfig(), gap_reset_s=0.5)
     for k in range(10):
@@ -159,7 +184,13 @@ def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
     exp = ref.update(14 * DT_NS / NS, np.array([xyz[2], rpy[0], rpy[1]]))
     np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
     c = h.node.rejections.counts
-    assert (c['nan'], c['inf'], c['zero_quaternion'], c['duplicate'], c['out_of_order']) == (2, 1, 1, 1, 1)
+    assert (c['nan'], c['inf'], c['zero_quaternion'], c['duplicate'], c['out_of_order']) == (
+        2,
+        1,
+        1,
+        1,
+        1,
+    )
     assert h.node.invalid_outputs == 4 and h.node.accepted == 11
     assert h.node.published == len(h.out) == 15
 
@@ -167,7 +198,7 @@ def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
 def test_rejected_first_sample_is_answered_as_invalid(harness: Callable[..., Harness]) -> None:
     h = harness()
     xyz, rpy = _sample(0)
-    h.send(T0_NS, (math.nan, 0.0, 0.0), rpy)     # lockstep: even the first tick gets its answer
+    h.send(T0_NS, (math.nan, 0.0, 0.0), rpy)  # lockstep: even the first tick gets its answer
     assert len(h.out) == 1 and np.isnan(pose_to_vector_raw(h.out[0])).all()
     assert h.node.rejections.counts['nan'] == 1
     h.send(T0_NS + DT_NS, xyz, rpy)
@@ -175,14 +206,20 @@ def test_rejected_first_sample_is_answered_as_invalid(harness: Callable[..., Har
 
 
 def test_frozen_sensor_is_detected_answered_as_invalid_and_the_filter_restarts(
-        harness: Callable[..., Harness]) -> None:
+    harness: Callable[..., Harness],
+) -> None:
     """A measurement repeated bit for bit: accepted for frozen_after_s, then rejected as 'frozen'."""
-    h = harness([Parameter('frozen_after_s', value=0.1), Parameter('gap_reset_s', value=0.5),
-                 Parameter('bypass', value=False)])
+    h = harness(
+        [
+            Parameter('frozen_after_s', value=0.1),
+            Parameter('gap_reset_s', value=0.5),
+            Parameter('bypass', value=False),
+        ]
+    )
     for k in range(20):
         h.send(T0_NS + k * DT_NS, *_sample(k))
     stuck = _sample(19)
-    for k in range(20, 60):                          # 0.8 s frozen at the value of tick 19
+    for k in range(20, 60):  # 0.8 s frozen at the value of tick 19
         h.send(T0_NS + k * DT_NS, *stuck)
     # ticks 20..23 are < 0.1 s after the freeze began at tick 19: accepted; 24..59 rejected
     assert h.node.accepted == 24
@@ -194,7 +231,9 @@ def test_frozen_sensor_is_detected_answered_as_invalid_and_the_filter_restarts(
     # filter restarts from the fresh sample, exactly as a new filter would
     xyz, rpy = _sample(60)
     h.send(T0_NS + 60 * DT_NS, xyz, rpy)
-    assert h.node.bank.stats.gap_resets == 1 and h.node.diagnostics_values()['sensor_frozen'] is False
+    assert (
+        h.node.bank.stats.gap_resets == 1 and h.node.diagnostics_values()['sensor_frozen'] is False
+    )
     fresh = HinfFilterBank(HinfConfig(), gap_reset_s=0.5)
     exp = fresh.update(0.0, np.array([xyz[2], rpy[0], rpy[1]]))
     np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
@@ -221,7 +260,9 @@ def test_gap_reinitialises_the_filter(harness: Callable[..., Harness]) -> None:
     np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
 
 
-def test_bypass_publishes_the_measurement_and_can_be_switched(harness: Callable[..., Harness]) -> None:
+def test_bypass_publishes_the_measurement_and_can_be_switched(
+    harness: Callable[..., Harness],
+) -> None:
     h = harness([Parameter('bypass', value=True)])
     xyz, rpy = _sample(3)
     h.send(T0_NS, xyz, rpy)
@@ -238,39 +279,65 @@ def test_diagnostics_carry_counts_gamma_delay_and_omega0(harness: Callable[..., 
     h.send(T0_NS, *_sample(0))
     h.send(T0_NS - DT_NS, *_sample(1), wait=False)
     h.settle(0.2)
-    assert h.node.diag_timer.timer_period_ns == NS             # once per second of node time
+    assert h.node.diag_timer.timer_period_ns == NS  # once per second of node time
     h.node._publish_diagnostics()
-    assert h.spin_until(lambda: any(s.name.endswith('hinf_filter') for a in h.diag for s in a.status))
+    assert h.spin_until(
+        lambda: any(s.name.endswith('hinf_filter') for a in h.diag for s in a.status)
+    )
     st = [s for a in h.diag for s in a.status if s.name.endswith('hinf_filter')][-1]
     kv = {k.key: k.value for k in st.values}
-    for key in ('gamma', 'gamma_min', 'delay_at_f0_s', 'group_delay_at_f0_s', 'lag_at_f0_deg',
-                'omega0_rad_s.heave', 'omega0_rad_s.roll', 'omega0_rad_s.pitch', 'accepted',
-                'rejected.out_of_order'):
+    for key in (
+        'gamma',
+        'gamma_min',
+        'delay_at_f0_s',
+        'group_delay_at_f0_s',
+        'lag_at_f0_deg',
+        'omega0_rad_s.heave',
+        'omega0_rad_s.roll',
+        'omega0_rad_s.pitch',
+        'accepted',
+        'rejected.out_of_order',
+    ):
         assert key in kv, key
     assert float(kv['gamma']) == pytest.approx(1.5 * float(kv['gamma_min']), rel=1e-5)
     assert kv['rejected.out_of_order'] == '1' and st.level == bytes([1])
 
 
-@pytest.mark.parametrize('name, value, field', [
-    ('design.xi', -1.0, 'design.xi'), ('design.form', 'kalman', 'design.form'),
-    ('gap_reset_s', 100.0, 'gap_reset_s'), ('design.omega0_rad_s', 5.0, 'omega0_rad_s'),
-])
-def test_parameter_errors_name_the_field(ros_context: object, name: str, value: object, field: str) -> None:
+@pytest.mark.parametrize(
+    'name, value, field',
+    [
+        ('design.xi', -1.0, 'design.xi'),
+        ('design.form', 'kalman', 'design.form'),
+        ('gap_reset_s', 100.0, 'gap_reset_s'),
+        ('design.omega0_rad_s', 5.0, 'omega0_rad_s'),
+    ],
+)
+def test_parameter_errors_name_the_field(
+    ros_context: object, name: str, value: object, field: str
+) -> None:
     from rclpy.exceptions import ParameterException
+
     with pytest.raises((ConfigError, ParameterException), match=field.replace('.', r'\.')):
         HinfFilterNode(context=ros_context, parameter_overrides=[Parameter(name, value=value)])
 
 
-def test_an_online_redesign_is_announced_on_filter_delay_before_it_takes_effect(harness: Callable[..., Harness]) -> None:
+def test_an_online_redesign_is_announced_on_filter_delay_before_it_takes_effect(
+    harness: Callable[..., Harness],
+) -> None:
     """Configured ω0 = 2π·0.18 on a deck at 0.30 Hz: once adapt_min_s of input is in, the node
     publishes the channel's DelayChange on deck/filter_delay, stamped with the input that caused it,
     starting adapt_announce_s later, in absolute stamps."""
     from wavecomp_common.contract import FILTER_DELAY, FILTER_DELAY_QOS
     from wavecomp_common.filter_delay import parse_status
 
-    h = harness([Parameter('design.omega0_rad_s', value=2 * math.pi * 0.18),
-                 Parameter('design.adapt_min_s', value=12.0), Parameter('design.adapt_period_s', value=2.0),
-                 Parameter('design.adapt_announce_s', value=1.0)])
+    h = harness(
+        [
+            Parameter('design.omega0_rad_s', value=2 * math.pi * 0.18),
+            Parameter('design.adapt_min_s', value=12.0),
+            Parameter('design.adapt_period_s', value=2.0),
+            Parameter('design.adapt_announce_s', value=1.0),
+        ]
+    )
     got: list[DiagnosticArray] = []
     h.peer.create_subscription(DiagnosticArray, FILTER_DELAY, got.append, FILTER_DELAY_QOS)
     assert h.spin_until(lambda: h.node.pub_delay.get_subscription_count() > 0)

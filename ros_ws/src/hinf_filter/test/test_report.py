@@ -1,5 +1,6 @@
 """The verification report runs end to end and its measured numbers meet the acceptance of each
 form: the 'weighted' band-pass its stop band, the default 'lines' form its notches and pass band."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -13,9 +14,11 @@ from hinf_filter.design import HinfConfig
 from hinf_filter.report import main
 
 
-def test_cli_form_choices_and_default_are_the_config_s(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-                                                       capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_form_choices_and_default_are_the_config_s(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import hinf_filter.report as report
+
     seen: list[HinfConfig] = []
     monkeypatch.setattr(report, 'make_report', lambda cfg, *a, **k: seen.append(cfg) or {})
     form = {f.name: f for f in dataclasses.fields(HinfConfig)}['form']
@@ -31,7 +34,9 @@ def test_cli_form_choices_and_default_are_the_config_s(monkeypatch: pytest.Monke
 
 def test_report_writes_fig8_and_meets_the_acceptance(tmp_path: Path) -> None:
     """The paper-form band-pass ('weighted'): the stop band above 0.5 Hz, on purpose."""
-    assert main(['--out', str(tmp_path), '--quick', '--duration-s', '150', '--form', 'weighted']) == 0
+    assert (
+        main(['--out', str(tmp_path), '--quick', '--duration-s', '150', '--form', 'weighted']) == 0
+    )
     for name in ('fig8_deck_heave.png', 'frequency_response.png', 'report.json'):
         assert (tmp_path / name).stat().st_size > 1000, name
     rep = json.loads((tmp_path / 'report.json').read_text())
@@ -56,7 +61,7 @@ def test_default_lines_report_meets_the_lines_acceptance(tmp_path: Path) -> None
     assert rep['design']['form'] == 'lines' and rep['design']['riccati_residual'] <= 1e-9
     lines = rep['lines']
     assert lines['gain_dc'] == pytest.approx(1.0, abs=1e-9) and max(lines['gain_at_lines']) <= 1e-9
-    assert max(lines['time_constants_s']) < 30.0 / 3                  # the settle covers 3 of them
+    assert max(lines['time_constants_s']) < 30.0 / 3  # the settle covers 3 of them
     table = {round(r['f_hz'], 6): r for r in rep['measured']['table']}
     for f, r in table.items():
         if f <= 0.4:
@@ -73,6 +78,7 @@ def test_synthetic_fallback_record_is_seeded_and_filterable() -> None:
     from hinf_filter.design import HinfConfig
     from hinf_filter.filter import HinfFilterBank
     from hinf_filter.report import _synthetic_record, nrmse, run_bank
+
     t = np.arange(3000) * 0.02
     a, b = _synthetic_record(t, 0.02, 5), _synthetic_record(t, 0.02, 5)
     np.testing.assert_array_equal(a.measured, b.measured)

@@ -42,6 +42,7 @@ feed-forward speed, lets large steps approach the target without overshoot. Inte
 speed and acceleration limits are reduced by 1e-9 (relative) so that rounding in any observer's
 finite differences cannot show a violation of the exact limits.
 """
+
 from __future__ import annotations
 
 from collections import Counter
@@ -50,12 +51,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from wavecomp_common.config import ConfigError, param, validate
 from stewart_controller.geometry import StewartGeometry
 from stewart_controller.kinematics import (
-    euler_rate_matrix, inverse_jacobian, inverse_kinematics, is_reachable, pose_from_matrix,
-    pose_matrix, rotation_matrix, wrap_angle,
+    euler_rate_matrix,
+    inverse_jacobian,
+    inverse_kinematics,
+    is_reachable,
+    pose_from_matrix,
+    pose_matrix,
+    rotation_matrix,
+    wrap_angle,
 )
+from wavecomp_common.config import ConfigError, param, validate
 
 #: Relative safety margin on the speed/acceleration limits used internally (see module doc).
 LIMIT_MARGIN = 1e-9
@@ -68,23 +75,43 @@ LIMIT_KINDS = ('stroke', 'speed', 'accel', 'stroke_braking', 'velocity', 'infeas
 class ControllerConfig:
     """Compensation-law settings (SI units). Validated on construction."""
 
-    pad_height_m: float = param(2.2, 0.5, 10.0, 'm',
-                                'world set-point of the pad centre above calm deck height '
-                                '(default = the default geometry neutral_height_m)')
+    pad_height_m: float = param(
+        2.2,
+        0.5,
+        10.0,
+        'm',
+        'world set-point of the pad centre above calm deck height '
+        '(default = the default geometry neutral_height_m)',
+    )
     yaw_hold: bool = param(True, doc='hold the pad at world yaw 0 (else follow the deck yaw)')
     # Lead-time parts. Defaults = wave_sim's defaults (actuator delay_s 0.15, lag_s 0.05, sensor
     # delay_s 0.01); the orchestrator passes the run's actual values.
-    actuator_delay_s: float = param(0.15, 0.0, 2.0, 's', 'actuator transport delay (part of the lead time)')
-    actuator_lag_s: float = param(0.05, 0.0, 5.0, 's', 'actuator first-order lag time constant (part of the lead time)')
-    sensor_delay_s: float = param(0.01, 0.0, 2.0, 's', 'motion-sensor delay (part of the lead time)')
+    actuator_delay_s: float = param(
+        0.15, 0.0, 2.0, 's', 'actuator transport delay (part of the lead time)'
+    )
+    actuator_lag_s: float = param(
+        0.05, 0.0, 5.0, 's', 'actuator first-order lag time constant (part of the lead time)'
+    )
+    sensor_delay_s: float = param(
+        0.01, 0.0, 2.0, 's', 'motion-sensor delay (part of the lead time)'
+    )
     filter_delay_s: float = param(0.0, 0.0, 2.0, 's', 'filter group delay (part of the lead time)')
     stale_timeout_s: float = param(0.25, 0.001, 10.0, 's', 'input older/missing beyond this: hold')
-    neutral_return_after_s: float = param(2.0, 0.0, 600.0, 's',
-                                          'continuous input loss after which the legs return to neutral')
-    neutral_return_speed_mps: float = param(0.1, 0.001, 10.0, 'm/s', 'leg speed of the neutral return')
-    velocity_feedforward: bool = param(True, doc='publish J^-1 q_dot velocities (else the position-step velocity)')
-    projection_iterations: int = param(20, 1, 60, '', 'bisection steps on the projection scale (resolution 2^-n)')
-    cond_max: float = param(1.0e3, 10.0, 1.0e12, '', 'cond(J^-1) above which a pose counts as near-singular')
+    neutral_return_after_s: float = param(
+        2.0, 0.0, 600.0, 's', 'continuous input loss after which the legs return to neutral'
+    )
+    neutral_return_speed_mps: float = param(
+        0.1, 0.001, 10.0, 'm/s', 'leg speed of the neutral return'
+    )
+    velocity_feedforward: bool = param(
+        True, doc='publish J^-1 q_dot velocities (else the position-step velocity)'
+    )
+    projection_iterations: int = param(
+        20, 1, 60, '', 'bisection steps on the projection scale (resolution 2^-n)'
+    )
+    cond_max: float = param(
+        1.0e3, 10.0, 1.0e12, '', 'cond(J^-1) above which a pose counts as near-singular'
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -92,7 +119,9 @@ class ControllerConfig:
     @property
     def lead_time_s(self) -> float:
         """τ = actuator_delay_s + actuator_lag_s + sensor_delay_s + filter_delay_s [s]."""
-        return self.actuator_delay_s + self.actuator_lag_s + self.sensor_delay_s + self.filter_delay_s
+        return (
+            self.actuator_delay_s + self.actuator_lag_s + self.sensor_delay_s + self.filter_delay_s
+        )
 
 
 class LegCommand(NamedTuple):
@@ -119,9 +148,9 @@ class LegCommand(NamedTuple):
 class TrajectorySample(NamedTuple):
     """Pose and rate sampled from a predicted trajectory (see :func:`sample_trajectory`)."""
 
-    pose: np.ndarray                 # (6,) [m, rad]
-    velocity: np.ndarray | None      # (6,) [m/s, rad/s] time derivative of the pose vector
-    clamped: str                     # '' | 'before_start' | 'after_end'
+    pose: np.ndarray  # (6,) [m, rad]
+    velocity: np.ndarray | None  # (6,) [m/s, rad/s] time derivative of the pose vector
+    clamped: str  # '' | 'before_start' | 'after_end'
 
 
 def pad_setpoint(cfg: ControllerConfig, deck_pose_world: np.ndarray) -> np.ndarray:
@@ -147,8 +176,9 @@ def pad_pose_world(deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray) 
     return pose_from_matrix(pose_matrix(deck_pose_world) @ pose_matrix(q_platform_in_deck))
 
 
-def pad_residual(deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray,
-                 cfg: ControllerConfig | None = None) -> np.ndarray:
+def pad_residual(
+    deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray, cfg: ControllerConfig | None = None
+) -> np.ndarray:
     """Pad pose error in the world, pad_pose_world - pad_setpoint, shape (6,) [m, rad].
 
     Angles are wrapped to [-π, π); roll/pitch entries are the pad's tilt (the set-point is level).
@@ -159,9 +189,13 @@ def pad_residual(deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray,
     return r
 
 
-def platform_velocity_in_deck(deck_pose_world: np.ndarray, deck_rate: np.ndarray,
-                              pad_pose_world: np.ndarray, pad_yaw_rate: float,
-                              q_platform_in_deck: np.ndarray) -> np.ndarray:
+def platform_velocity_in_deck(
+    deck_pose_world: np.ndarray,
+    deck_rate: np.ndarray,
+    pad_pose_world: np.ndarray,
+    pad_yaw_rate: float,
+    q_platform_in_deck: np.ndarray,
+) -> np.ndarray:
     """q̇ of the compensating platform pose (C2), shape (6,) [m/s, rad/s].
 
     Args:
@@ -199,7 +233,12 @@ def sample_trajectory(times_s: np.ndarray, poses: np.ndarray, t_s: float) -> Tra
     """
     times_s = np.asarray(times_s, dtype=float)
     poses = np.array(poses, dtype=float)
-    if poses.ndim != 2 or poses.shape[1] != 6 or times_s.shape != (poses.shape[0],) or len(times_s) == 0:
+    if (
+        poses.ndim != 2
+        or poses.shape[1] != 6
+        or times_s.shape != (poses.shape[0],)
+        or len(times_s) == 0
+    ):
         msg = f'need times (N,) and poses (N, 6) with N >= 1, got {times_s.shape} and {poses.shape}'
         raise ValueError(msg)
     clamped = 'before_start' if t_s < times_s[0] else 'after_end' if t_s > times_s[-1] else ''
@@ -230,7 +269,7 @@ def braking_distance(speed_mps: np.ndarray, accel_mps2: float, dt_s: float) -> n
     """G(|s|) = dt Σ_{j≥0} max(|s| - j a dt, 0) [m] (closed form of the sum)."""
     s = np.abs(np.asarray(speed_mps, dtype=float))
     step = accel_mps2 * dt_s
-    m = np.floor(s / step)                  # terms j = 0..m are positive (the j = m one may be 0)
+    m = np.floor(s / step)  # terms j = 0..m are positive (the j = m one may be 0)
     return dt_s * ((m + 1.0) * s - step * m * (m + 1.0) / 2.0)
 
 
@@ -252,9 +291,11 @@ class CompensationController:
             msg = f'dt_s: {dt_s!r} is out of range; allowed (0, 1] s'
             raise ConfigError(msg)
         if cfg.neutral_return_speed_mps > geom.leg_speed_max_mps:
-            msg = (f'controller.neutral_return_speed_mps: {cfg.neutral_return_speed_mps} exceeds '
-                   f'geometry.leg_speed_max_mps {geom.leg_speed_max_mps}; allowed '
-                   f'[0.001, {geom.leg_speed_max_mps}] m/s')
+            msg = (
+                f'controller.neutral_return_speed_mps: {cfg.neutral_return_speed_mps} exceeds '
+                f'geometry.leg_speed_max_mps {geom.leg_speed_max_mps}; allowed '
+                f'[0.001, {geom.leg_speed_max_mps}] m/s'
+            )
             raise ConfigError(msg)
         self.geom = geom
         self.cfg = cfg
@@ -263,13 +304,17 @@ class CompensationController:
         calm = platform_pose_in_deck(np.zeros(6), pad_setpoint(cfg, np.zeros(6)))
         r = is_reachable(geom, calm, cfg.cond_max)
         if not r.ok:
-            msg = (f'controller.pad_height_m: {cfg.pad_height_m} m is not reachable in calm sea '
-                   f'({"; ".join(r.reasons)}); allowed: a height whose pose is inside the workspace '
-                   f'(the geometry neutral height is {geom.neutral_height_m} m)')
+            msg = (
+                f'controller.pad_height_m: {cfg.pad_height_m} m is not reachable in calm sea '
+                f'({"; ".join(r.reasons)}); allowed: a height whose pose is inside the workspace '
+                f'(the geometry neutral height is {geom.neutral_height_m} m)'
+            )
             raise ConfigError(msg)
         self._v = geom.leg_speed_max_mps * (1.0 - LIMIT_MARGIN)
         self._a = geom.leg_accel_max_mps2 * (1.0 - LIMIT_MARGIN)
-        self._v_return = min(cfg.neutral_return_speed_mps, geom.leg_speed_max_mps) * (1.0 - LIMIT_MARGIN)
+        self._v_return = min(cfg.neutral_return_speed_mps, geom.leg_speed_max_mps) * (
+            1.0 - LIMIT_MARGIN
+        )
         self.counts: Counter[str] = Counter()
         self._lengths = self.neutral_lengths.copy()
         self._step_v = np.zeros(6)
@@ -304,7 +349,9 @@ class CompensationController:
         """Platform pose in the deck frame that holds the pad at its set-point (C1), (6,)."""
         return platform_pose_in_deck(deck_pose_world, pad_setpoint(self.cfg, deck_pose_world))
 
-    def pad_residual(self, deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray) -> np.ndarray:
+    def pad_residual(
+        self, deck_pose_world: np.ndarray, q_platform_in_deck: np.ndarray
+    ) -> np.ndarray:
         """:func:`pad_residual` with this controller's set-point."""
         return pad_residual(deck_pose_world, q_platform_in_deck, self.cfg)
 
@@ -319,7 +366,7 @@ class CompensationController:
         qn = self.geom.neutral_pose
         dev = q - qn
         dev[3:] = wrap_angle(dev[3:])
-        lo, hi = 0.0, 1.0                      # lo: verified reachable, hi: not
+        lo, hi = 0.0, 1.0  # lo: verified reachable, hi: not
         for _ in range(self.cfg.projection_iterations):
             mid = 0.5 * (lo + hi)
             if is_reachable(self.geom, qn + mid * dev, self.cfg.cond_max).ok:
@@ -328,8 +375,12 @@ class CompensationController:
                 hi = mid
         return qn + lo * dev, lo
 
-    def command(self, t_s: float, deck_pose_at_t_plus_tau: np.ndarray,
-                deck_velocity: np.ndarray | None = None) -> LegCommand:
+    def command(
+        self,
+        t_s: float,
+        deck_pose_at_t_plus_tau: np.ndarray,
+        deck_velocity: np.ndarray | None = None,
+    ) -> LegCommand:
         """Leg command that keeps the pad at its set-point for the predicted deck pose.
 
         Args:
@@ -348,7 +399,8 @@ class CompensationController:
         deck = np.asarray(deck_pose_at_t_plus_tau, dtype=float)
         vel = None if deck_velocity is None else np.asarray(deck_velocity, dtype=float)
         if deck.shape != (6,) or (vel is not None and vel.shape != (6,)):
-            msg = f'deck pose and velocity must have shape (6,), got {deck.shape} and {None if vel is None else vel.shape}'
+            vshape = None if vel is None else vel.shape
+            msg = f'deck pose and velocity must have shape (6,), got {deck.shape} and {vshape}'
             raise ValueError(msg)
         if self._t_first is None:
             self._t_first = t_s
@@ -373,8 +425,9 @@ class CompensationController:
             qdot = np.zeros(6)
         target = inverse_kinematics(self.geom, q)
         v_ff = inverse_jacobian(self.geom, q) @ qdot
-        lengths, vels, limited = self._limit(target, v_ff, self._v,
-                                             v_ff if self.cfg.velocity_feedforward else None)
+        lengths, vels, limited = self._limit(
+            target, v_ff, self._v, v_ff if self.cfg.velocity_feedforward else None
+        )
         self._q_prev = q
         self._t_valid = t_s
         self.counts['commands'] += 1
@@ -392,7 +445,7 @@ class CompensationController:
         if self._t_first is None:
             self._t_first = t_s
         since = self._t_valid if self._t_valid is not None else self._t_first
-        self._q_prev = None                          # no finite-difference rate across a gap
+        self._q_prev = None  # no finite-difference rate across a gap
         zero = np.zeros(6)
         if t_s - since >= self.cfg.neutral_return_after_s:
             self.counts['neutral_returns'] += 1
@@ -406,8 +459,13 @@ class CompensationController:
 
     # -- limiter ------------------------------------------------------------------------------
 
-    def _limit(self, target: np.ndarray | None, v_target: np.ndarray, v_cap: float,
-               v_publish: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+    def _limit(
+        self,
+        target: np.ndarray | None,
+        v_target: np.ndarray,
+        v_cap: float,
+        v_publish: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
         """One limited step toward ``target`` (None: brake to rest); updates the state.
 
         Args:
@@ -425,9 +483,9 @@ class CompensationController:
             tc = np.clip(target, g.leg_min_m, g.leg_max_m)
             limited['stroke'] = int(np.count_nonzero(tc != target))
             vt = np.clip(v_target, -v_cap, v_cap)
-            e = tc - (lp + vt * dt)               # error against the target's own motion
+            e = tc - (lp + vt * dt)  # error against the target's own motion
             s_des = vt + np.sign(e) * np.minimum(np.abs(e) / dt, braking_speed(np.abs(e), a, dt))
-            if v_cap < v:                         # neutral return: a slower approach speed
+            if v_cap < v:  # neutral return: a slower approach speed
                 s_des = np.clip(s_des, -v_cap, v_cap)
         # Hard bounds on the step speed: acceleration, speed, braking before the end stops.
         acc_lo, acc_hi = sp - a * dt, sp + a * dt
@@ -435,7 +493,7 @@ class CompensationController:
         brk_hi = braking_speed(g.leg_max_m - lp, a, dt)
         s_lo = np.maximum.reduce([acc_lo, np.full(6, -v), brk_lo])
         s_hi = np.minimum.reduce([acc_hi, np.full(6, v), brk_hi])
-        gap = s_lo - s_hi                          # > 0 only by rounding on a braking curve
+        gap = s_lo - s_hi  # > 0 only by rounding on a braking curve
         infeasible = gap > 1e-12 * max(v, 1.0)
         low, high = s_des < s_lo, s_des > s_hi
         for mask, bounds in ((low, (acc_lo, -v, brk_lo)), (high, (-acc_hi, -v, -brk_hi))):
@@ -446,7 +504,7 @@ class CompensationController:
             for k, kind in enumerate(('accel', 'speed', 'stroke_braking')):
                 limited[kind] += int(np.count_nonzero(mask & (which == k) & ~infeasible))
         s = np.where(gap > 0.0, 0.5 * (s_lo + s_hi), np.clip(s_des, s_lo, np.maximum(s_lo, s_hi)))
-        if np.any(infeasible):                     # unreachable by the invariant; keep a_max
+        if np.any(infeasible):  # unreachable by the invariant; keep a_max
             limited['infeasible'] = int(np.count_nonzero(infeasible))
             s = np.where(infeasible, np.clip(0.0, acc_lo, acc_hi), s)
         lengths = np.clip(lp + s * dt, g.leg_min_m, g.leg_max_m)
@@ -455,7 +513,7 @@ class CompensationController:
         v_des = s_act if v_publish is None else np.asarray(v_publish, dtype=float)
         v_lo = np.maximum(np.maximum(s_act, vp) - a * dt, -v)
         v_hi = np.minimum(np.minimum(s_act, vp) + a * dt, v)
-        v_hi = np.maximum(v_hi, v_lo)              # non-empty by induction; guards rounding only
+        v_hi = np.maximum(v_hi, v_lo)  # non-empty by induction; guards rounding only
         vels = np.clip(v_des, v_lo, v_hi)
         limited['velocity'] = int(np.count_nonzero((v_des < v_lo) | (v_des > v_hi)))
         self._lengths, self._step_v, self._vel = lengths, s_act, vels

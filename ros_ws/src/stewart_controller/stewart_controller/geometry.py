@@ -12,6 +12,7 @@ deck, top joint radius 1.8 m, base joint radius 2.4 m, leg length 1.70-3.30 m (s
 leg speed ≤ 1.0 m/s, leg acceleration ≤ 8 m/s², joint cone angle ≤ 65°, 1000 kg payload on a
 600 kg top structure.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -31,15 +32,23 @@ class StewartGeometry:
 
     base_radius_m: float = param(2.4, 0.3, 10.0, 'm', 'radius of the base-joint circle on the deck')
     top_radius_m: float = param(1.8, 0.3, 10.0, 'm', 'radius of the top-joint circle under the pad')
-    base_pair_angle_deg: float = param(20.0, 0.0, 100.0, 'deg', 'angular spacing of a base-joint pair')
-    top_pair_angle_deg: float = param(20.0, 0.0, 100.0, 'deg', 'angular spacing of a top-joint pair')
-    neutral_height_m: float = param(2.2, 0.5, 10.0, 'm', 'pad height above the deck at the neutral pose')
+    base_pair_angle_deg: float = param(
+        20.0, 0.0, 100.0, 'deg', 'angular spacing of a base-joint pair'
+    )
+    top_pair_angle_deg: float = param(
+        20.0, 0.0, 100.0, 'deg', 'angular spacing of a top-joint pair'
+    )
+    neutral_height_m: float = param(
+        2.2, 0.5, 10.0, 'm', 'pad height above the deck at the neutral pose'
+    )
     leg_min_m: float = param(1.70, 0.1, 20.0, 'm', 'fully retracted leg length (joint to joint)')
     leg_max_m: float = param(3.30, 0.2, 20.0, 'm', 'fully extended leg length (joint to joint)')
     leg_speed_max_mps: float = param(1.0, 0.01, 10.0, 'm/s', 'leg actuator speed limit')
     leg_accel_max_mps2: float = param(8.0, 0.1, 100.0, 'm/s^2', 'leg actuator acceleration limit')
     leg_force_max_n: float = param(1.5e5, 1.0e3, 1.0e7, 'N', 'leg actuator force limit')
-    joint_angle_max_deg: float = param(65.0, 1.0, 89.0, 'deg', 'max angle between a leg and the joint axis normal')
+    joint_angle_max_deg: float = param(
+        65.0, 1.0, 89.0, 'deg', 'max angle between a leg and the joint axis normal'
+    )
     pad_size_m: float = param(5.0, 0.5, 20.0, 'm', 'side of the square landing pad')
     pad_thickness_m: float = param(0.15, 0.01, 2.0, 'm', 'thickness of the pad plate')
     top_mass_kg: float = param(600.0, 1.0, 1.0e5, 'kg', 'mass of the top structure without payload')
@@ -57,15 +66,19 @@ class StewartGeometry:
         legs = self.top_points() + [0.0, 0.0, self.neutral_height_m] - self.base_points()
         lengths = np.linalg.norm(legs, axis=1)
         if np.any(lengths <= self.leg_min_m) or np.any(lengths >= self.leg_max_m):
-            msg = (f'neutral pose unreachable: neutral leg length {lengths.min():.3f} m is outside the '
-                   f'stroke [{self.leg_min_m}, {self.leg_max_m}] m; change neutral_height_m or the stroke')
+            msg = (
+                f'neutral pose unreachable: neutral leg length {lengths.min():.3f} m is outside the '
+                f'stroke [{self.leg_min_m}, {self.leg_max_m}] m; change neutral_height_m or the stroke'
+            )
             raise GeometryError(msg)
         # At the neutral pose both joint normals are e_z: cone angle = angle(leg, e_z).
         cone_deg = float(np.degrees(np.arccos(np.min(legs[:, 2] / lengths))))
         if cone_deg > self.joint_angle_max_deg:
-            msg = (f'neutral pose unreachable: joint cone angle {cone_deg:.2f} deg exceeds '
-                   f'joint_angle_max_deg {self.joint_angle_max_deg} deg; raise neutral_height_m or '
-                   f'bring base_radius_m and top_radius_m closer')
+            msg = (
+                f'neutral pose unreachable: joint cone angle {cone_deg:.2f} deg exceeds '
+                f'joint_angle_max_deg {self.joint_angle_max_deg} deg; raise neutral_height_m or '
+                f'bring base_radius_m and top_radius_m closer'
+            )
             raise GeometryError(msg)
 
     @staticmethod

@@ -23,6 +23,7 @@ q ← q − (J⁻¹(q))⁻¹ (IK(q) − L), warm-started from the previous pose;
 configuration instead of a wrong pose. Invalid *inputs* (wrong shape, non-finite) raise
 :class:`KinematicsError`.
 """
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -89,11 +90,13 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ca, sa = np.cos(roll), np.sin(roll)
     cb, sb = np.cos(pitch), np.sin(pitch)
     cg, sg = np.cos(yaw), np.sin(yaw)
-    return np.array([
-        [cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],
-        [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
-        [-sb, cb * sa, cb * ca],
-    ])
+    return np.array(
+        [
+            [cg * cb, cg * sb * sa - sg * ca, cg * sb * ca + sg * sa],
+            [sg * cb, sg * sb * sa + cg * ca, sg * sb * ca - cg * sa],
+            [-sb, cb * sa, cb * ca],
+        ]
+    )
 
 
 def rpy_from_matrix(rot: np.ndarray) -> np.ndarray:
@@ -114,11 +117,13 @@ def euler_rate_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     del roll
     cb, sb = np.cos(pitch), np.sin(pitch)
     cg, sg = np.cos(yaw), np.sin(yaw)
-    return np.array([
-        [cb * cg, -sg, 0.0],
-        [cb * sg, cg, 0.0],
-        [-sb, 0.0, 1.0],
-    ])
+    return np.array(
+        [
+            [cb * cg, -sg, 0.0],
+            [cb * sg, cg, 0.0],
+            [-sb, 0.0, 1.0],
+        ]
+    )
 
 
 def pose_matrix(q: np.ndarray) -> np.ndarray:
@@ -152,9 +157,13 @@ def _joints(geom: StewartGeometry) -> tuple[np.ndarray, np.ndarray]:
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Row-wise u × v for (6, 3) arrays (np.cross has a large fixed overhead)."""
-    return np.column_stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
-                            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
-                            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]])
+    return np.column_stack(
+        [
+            u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1],
+            u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+            u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0],
+        ]
+    )
 
 
 def top_points_in_deck(geom: StewartGeometry, q: np.ndarray) -> np.ndarray:
@@ -180,10 +189,10 @@ def inverse_jacobian(geom: StewartGeometry, q: np.ndarray) -> np.ndarray:
     """
     q = np.asarray(q, dtype=float)
     a, b = _joints(geom)
-    ra = a @ rotation_matrix(q[3], q[4], q[5]).T     # R a_i, (6, 3)
-    legs = ra + q[:3] - b                            # l_i
+    ra = a @ rotation_matrix(q[3], q[4], q[5]).T  # R a_i, (6, 3)
+    legs = ra + q[:3] - b  # l_i
     u = legs / np.linalg.norm(legs, axis=1, keepdims=True)
-    moment = _cross(ra, u)                           # (R a_i) × u_i
+    moment = _cross(ra, u)  # (R a_i) × u_i
     return np.hstack([u, moment @ euler_rate_matrix(q[3], q[4], q[5])])
 
 
@@ -211,13 +220,17 @@ def joint_angles_deg(geom: StewartGeometry, q: np.ndarray) -> tuple[np.ndarray, 
     return _cone_angles(legs, np.linalg.norm(legs, axis=1), rot[:, 2])
 
 
-def _cone_angles(legs: np.ndarray, n: np.ndarray, normal_top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _cone_angles(
+    legs: np.ndarray, n: np.ndarray, normal_top: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     cb = np.clip(legs[:, 2] / n, -1.0, 1.0)
     ct = np.clip(legs @ normal_top / n, -1.0, 1.0)
     return np.degrees(np.arccos(cb)), np.degrees(np.arccos(ct))
 
 
-def is_reachable(geom: StewartGeometry, q: np.ndarray, cond_max: float | None = None) -> Reachability:
+def is_reachable(
+    geom: StewartGeometry, q: np.ndarray, cond_max: float | None = None
+) -> Reachability:
     """Workspace check of pose q (deck frame).
 
     Reachable iff every leg satisfies leg_min_m <= L_i <= leg_max_m, every joint cone angle
@@ -237,8 +250,12 @@ def is_reachable(geom: StewartGeometry, q: np.ndarray, cond_max: float | None = 
     lengths = np.linalg.norm(legs, axis=1)
     base, top = _cone_angles(legs, lengths, rot[:, 2])
     reasons: list[str] = []
-    bad = ((lengths < geom.leg_min_m) | (lengths > geom.leg_max_m)
-           | (base > geom.joint_angle_max_deg) | (top > geom.joint_angle_max_deg))
+    bad = (
+        (lengths < geom.leg_min_m)
+        | (lengths > geom.leg_max_m)
+        | (base > geom.joint_angle_max_deg)
+        | (top > geom.joint_angle_max_deg)
+    )
     for i in np.flatnonzero(bad):
         name = f'leg_{i + 1}'
         if lengths[i] < geom.leg_min_m:
@@ -246,20 +263,29 @@ def is_reachable(geom: StewartGeometry, q: np.ndarray, cond_max: float | None = 
         elif lengths[i] > geom.leg_max_m:
             reasons.append(f'stroke: {name} {lengths[i]:.4f} m > leg_max_m {geom.leg_max_m} m')
         if base[i] > geom.joint_angle_max_deg:
-            reasons.append(f'joint_angle: {name} base {base[i]:.2f} deg > {geom.joint_angle_max_deg} deg')
+            reasons.append(
+                f'joint_angle: {name} base {base[i]:.2f} deg > {geom.joint_angle_max_deg} deg'
+            )
         if top[i] > geom.joint_angle_max_deg:
-            reasons.append(f'joint_angle: {name} top {top[i]:.2f} deg > {geom.joint_angle_max_deg} deg')
+            reasons.append(
+                f'joint_angle: {name} top {top[i]:.2f} deg > {geom.joint_angle_max_deg} deg'
+            )
     cond = float('nan')
-    if cond_max is not None and not reasons:        # only meaningful (and needed) inside the limits
+    if cond_max is not None and not reasons:  # only meaningful (and needed) inside the limits
         cond = jacobian_condition(geom, q)
         if cond > cond_max:
             reasons.append(f'singular: cond(J^-1) {cond:.3g} > {cond_max:.3g}')
     return Reachability(not reasons, tuple(reasons), lengths, base, top, cond)
 
 
-def forward_kinematics(geom: StewartGeometry, lengths: np.ndarray, q0: np.ndarray,
-                       tol: float = 1e-12, max_iter: int = 50,
-                       cond_max: float = COND_MAX_DEFAULT) -> FkResult:
+def forward_kinematics(
+    geom: StewartGeometry,
+    lengths: np.ndarray,
+    q0: np.ndarray,
+    tol: float = 1e-12,
+    max_iter: int = 50,
+    cond_max: float = COND_MAX_DEFAULT,
+) -> FkResult:
     """Pose q with IK(q) = ``lengths`` by Newton iteration warm-started from ``q0``.
 
     Iteration: f(q) = IK(q) - L,  Δq = (J⁻¹(q))⁻¹ f(q),  q ← q - λ Δq, with λ halved (up to 30
@@ -299,7 +325,9 @@ def forward_kinematics(geom: StewartGeometry, lengths: np.ndarray, q0: np.ndarra
         with np.errstate(divide='ignore', invalid='ignore'):
             cond = float(np.linalg.cond(jinv))
         if not np.isfinite(cond) or cond > cond_max:
-            return FkResult(nan6, it, False, cond if np.isfinite(cond) else float('inf'), res, 'singular')
+            return FkResult(
+                nan6, it, False, cond if np.isfinite(cond) else float('inf'), res, 'singular'
+            )
         if res <= tol:
             q[3:] = wrap_angle(q[3:])
             return FkResult(q, it, True, cond, res, '')

@@ -18,6 +18,7 @@ realtime mode; it can never answer a tick twice because every command stamp is s
 than the previous one. /stewart/joint_states only feeds monitoring (FK of the measured legs,
 tracking error on /diagnostics), never the command law, so lockstep runs stay deterministic.
 """
+
 from __future__ import annotations
 
 import math
@@ -35,9 +36,23 @@ from scipy.spatial.transform import Rotation
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from stewart_controller.compensation import (
+    CompensationController,
+    ControllerConfig,
+    LegCommand,
+    sample_trajectory,
+)
+from stewart_controller.geometry import StewartGeometry
+from stewart_controller.kinematics import forward_kinematics, jacobian_condition
 from wavecomp_common.config import ConfigError, param, validate
 from wavecomp_common.contract import (
-    DECK_POSE_PREDICTED, FILTER_DELAY, FILTER_DELAY_QOS, FRAME_DECK, FRAME_WORLD, JOINT_STATES, LEG_COMMAND,
+    DECK_POSE_PREDICTED,
+    FILTER_DELAY,
+    FILTER_DELAY_QOS,
+    FRAME_DECK,
+    FRAME_WORLD,
+    JOINT_STATES,
+    LEG_COMMAND,
     LEG_NAMES,
 )
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
@@ -46,10 +61,6 @@ from wavecomp_common.node_main import run_node
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import ns_to_s, ns_to_stamp, s_to_ns, stamp_to_ns
 from wavecomp_common.transport import QosWatch
-
-from stewart_controller.compensation import CompensationController, ControllerConfig, LegCommand, sample_trajectory
-from stewart_controller.geometry import StewartGeometry
-from stewart_controller.kinematics import forward_kinematics, jacobian_condition
 
 #: Paths longer than this are rejected ('too_long'): 100 000 poses is over 30 min at 50 Hz.
 MAX_PATH_POSES = 100_000
@@ -63,8 +74,13 @@ class NodeConfig:
 
     control_dt_s: float = param(0.02, 0.001, 1.0, 's', 'control period: one command per tick')
     diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'period of /diagnostics (node clock)')
-    fk_monitor_period_s: float = param(0.2, 0.0, 60.0, 's',
-                                       'stamp period of the FK check of /stewart/joint_states (0 = every message)')
+    fk_monitor_period_s: float = param(
+        0.2,
+        0.0,
+        60.0,
+        's',
+        'stamp period of the FK check of /stewart/joint_states (0 = every message)',
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -79,28 +95,38 @@ class StewartControllerNode(Node):
             self.geom = declare_config(self, StewartGeometry, 'geometry.')
             self.cfg = declare_config(self, ControllerConfig, 'controller.')
             self.node_cfg = declare_config(self, NodeConfig, '')
-        except ParameterException as exc:   # rclpy's descriptor range/type check (names the parameter)
+        except (
+            ParameterException
+        ) as exc:  # rclpy's descriptor range/type check (names the parameter)
             raise ConfigError(str(exc)) from None
         dt = self.node_cfg.control_dt_s
         if self.cfg.stale_timeout_s < 2.0 * dt:
-            msg = (f'controller.stale_timeout_s: {self.cfg.stale_timeout_s} s is shorter than two control '
-                   f'periods; allowed [{2.0 * dt}, 10.0] s (control_dt_s = {dt} s)')
+            msg = (
+                f'controller.stale_timeout_s: {self.cfg.stale_timeout_s} s is shorter than two control '
+                f'periods; allowed [{2.0 * dt}, 10.0] s (control_dt_s = {dt} s)'
+            )
             raise ConfigError(msg)
         self.controller = CompensationController(self.geom, self.cfg, dt)
         self._dt_ns = s_to_ns(dt)
         self._tau_ns = s_to_ns(self.controller.lead_time_s)
         self._stale_ns = s_to_ns(self.cfg.stale_timeout_s)
-        self._last_cmd_ns: int | None = None       # stamp of the last published command
-        self._last_alive_ns: int | None = None     # stamp of the last valid Path (answered or not)
-        self._start_ns: int | None = None          # first non-zero node-clock reading
+        self._last_cmd_ns: int | None = None  # stamp of the last published command
+        self._last_alive_ns: int | None = None  # stamp of the last valid Path (answered or not)
+        self._start_ns: int | None = None  # first non-zero node-clock reading
         self._last_cmd: LegCommand | None = None
-        self._last_q_target: np.ndarray | None = None   # target pose of the last tracking command
+        self._last_q_target: np.ndarray | None = None  # target pose of the last tracking command
         self.counts: Counter[str] = Counter()
         self.rejections = Rejections(self)
         self._fk_q = self.geom.neutral_pose
         self._next_fk_ns: int | None = None  # stamp of the next FK monitoring check
-        self._fk = {'iterations_last': 0, 'iterations_max': 0, 'cond': float('nan'), 'residual_m': float('nan'),
-                    'tracking_error_max_m': float('nan'), 'tracking_error_rms_m': float('nan')}
+        self._fk = {
+            'iterations_last': 0,
+            'iterations_max': 0,
+            'cond': float('nan'),
+            'residual_m': float('nan'),
+            'tracking_error_max_m': float('nan'),
+            'tracking_error_rms_m': float('nan'),
+        }
         self._diag_prev: Counter[str] = Counter()
         self.qos_watch = qw = QosWatch(self)
         self._pub = qw.publisher(JointTrajectory, LEG_COMMAND)
@@ -109,12 +135,15 @@ class StewartControllerNode(Node):
         qw.subscription(JointState, JOINT_STATES, self._on_joint_states)
         # announced filter redesigns (wavecomp_common.filter_delay): the lead time follows them
         self._delay_events: dict[int, list[DelayChange]] = {}
-        self.create_subscription(DiagnosticArray, FILTER_DELAY, self._on_filter_delay, FILTER_DELAY_QOS)
+        self.create_subscription(
+            DiagnosticArray, FILTER_DELAY, self._on_filter_delay, FILTER_DELAY_QOS
+        )
         self._stale_timer = self.create_timer(dt, self._on_stale_timer)
         self.create_timer(self.node_cfg.diagnostics_period_s, self._on_diagnostics)
         self.get_logger().info(
             f'lead time {self.controller.lead_time_s:.3f} s, control period {dt} s, '
-            f'stale timeout {self.cfg.stale_timeout_s} s, neutral return after {self.cfg.neutral_return_after_s} s')
+            f'stale timeout {self.cfg.stale_timeout_s} s, neutral return after {self.cfg.neutral_return_after_s} s'
+        )
 
     # -- input -------------------------------------------------------------------------------
 
@@ -127,7 +156,11 @@ class StewartControllerNode(Node):
         if n > MAX_PATH_POSES:
             return ('too_long', f'{n} poses > {MAX_PATH_POSES}', *empty)
         if msg.header.frame_id != FRAME_WORLD:
-            return ('wrong_frame', f'header.frame_id {msg.header.frame_id!r} != {FRAME_WORLD!r}', *empty)
+            return (
+                'wrong_frame',
+                f'header.frame_id {msg.header.frame_id!r} != {FRAME_WORLD!r}',
+                *empty,
+            )
         stamps = np.empty(n, dtype=np.int64)
         raw = np.empty((n, 7))
         for i, ps in enumerate(msg.poses):
@@ -166,7 +199,9 @@ class StewartControllerNode(Node):
                 continue
             if self._last_cmd_ns is not None and s_to_ns(ev.t_start_s) <= self._last_cmd_ns:
                 self.counts['filter_delay_late'] += 1
-                self.get_logger().warning(f'filter delay change arrived late (applied from now on): {st.message}')
+                self.get_logger().warning(
+                    f'filter delay change arrived late (applied from now on): {st.message}'
+                )
             self._delay_events.setdefault(ev.channel, []).append(ev)
             self.counts['filter_delay_changes'] += 1
 
@@ -179,7 +214,9 @@ class StewartControllerNode(Node):
         base = self.cfg.filter_delay_s
         if not self._delay_events:
             return self.controller.lead_time_s
-        fd = sum(scheduled_delay_s(base, self._delay_events.get(c, ()), t_s) for c in range(3)) / 3.0
+        fd = (
+            sum(scheduled_delay_s(base, self._delay_events.get(c, ()), t_s) for c in range(3)) / 3.0
+        )
         return self.controller.lead_time_s - base + fd
 
     def _on_path(self, msg: Path) -> None:
@@ -189,14 +226,19 @@ class StewartControllerNode(Node):
         answered = self._last_cmd_ns is not None and stamp_ns <= self._last_cmd_ns
         reason, detail, t_rel, raw = self._parse_path(msg)
         if answered:
-            if not reason:      # valid input: the predictor is alive even if this tick is taken
+            if not reason:  # valid input: the predictor is alive even if this tick is taken
                 self._last_alive_ns = max(self._last_alive_ns or stamp_ns, stamp_ns)
             kind = 'duplicate_stamp' if stamp_ns == self._last_cmd_ns else 'out_of_order'
-            self.rejections.reject(kind, f'stamp {stamp_ns} ns <= last command {self._last_cmd_ns} ns')
+            self.rejections.reject(
+                kind, f'stamp {stamp_ns} ns <= last command {self._last_cmd_ns} ns'
+            )
             return
         now_ns = self.get_clock().now().nanoseconds
         if not reason and now_ns > 0 and now_ns - stamp_ns > self._stale_ns:
-            reason, detail = 'stale', f'stamp {stamp_ns} ns is {(now_ns - stamp_ns) * 1e-9:.3f} s old'
+            reason, detail = (
+                'stale',
+                f'stamp {stamp_ns} ns is {(now_ns - stamp_ns) * 1e-9:.3f} s old',
+            )
         t_s = ns_to_s(stamp_ns)
         if reason:
             self.rejections.reject(reason, detail)
@@ -206,7 +248,10 @@ class StewartControllerNode(Node):
             try:
                 pose, vel = self._sample(t_rel, raw)
                 cmd = self.controller.command(t_s, pose, vel)
-            except (ValueError, np.linalg.LinAlgError) as exc:   # defensive: never leave a tick unanswered
+            except (
+                ValueError,
+                np.linalg.LinAlgError,
+            ) as exc:  # defensive: never leave a tick unanswered
                 self.rejections.reject('internal_error', repr(exc))
                 cmd = self.controller.hold(t_s)
         self._publish(cmd, stamp_ns)
@@ -214,14 +259,14 @@ class StewartControllerNode(Node):
     def _on_stale_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
         if now_ns <= 0:
-            return                                   # sim time not started yet
+            return  # sim time not started yet
         if self._start_ns is None:
             self._start_ns = now_ns
         ref = self._last_alive_ns if self._last_alive_ns is not None else self._start_ns
         if now_ns - ref < self._stale_ns:
             return
         if self._last_cmd_ns is not None and now_ns - self._last_cmd_ns < self._dt_ns:
-            return                                   # this control period is already answered
+            return  # this control period is already answered
         self.counts['stale_timer_commands'] += 1
         self._publish(self.controller.hold(ns_to_s(now_ns)), now_ns)
 
@@ -229,7 +274,9 @@ class StewartControllerNode(Node):
         """Monitoring only: FK of the measured legs and the tracking error of the last command."""
         index = {name: i for i, name in enumerate(msg.name)}
         if any(n not in index for n in LEG_NAMES) or len(msg.position) < len(msg.name):
-            self.rejections.reject('joint_states_names', f'need {", ".join(LEG_NAMES)}, got {list(msg.name)}')
+            self.rejections.reject(
+                'joint_states_names', f'need {", ".join(LEG_NAMES)}, got {list(msg.name)}'
+            )
             return
         lengths = np.array([msg.position[index[n]] for n in LEG_NAMES], dtype=float)
         if not np.all(np.isfinite(lengths)):
@@ -239,7 +286,9 @@ class StewartControllerNode(Node):
         if self._next_fk_ns is not None and stamp_ns < self._next_fk_ns:
             return  # monitoring is rate-limited; the command law never uses joint states
         self._next_fk_ns = stamp_ns + int(round(self.node_cfg.fk_monitor_period_s * 1e9))
-        fk = forward_kinematics(self.geom, lengths, self._fk_q, tol=1e-10, max_iter=20, cond_max=self.cfg.cond_max)
+        fk = forward_kinematics(
+            self.geom, lengths, self._fk_q, tol=1e-10, max_iter=20, cond_max=self.cfg.cond_max
+        )
         self.counts['fk_solves'] += 1
         self._fk['cond'], self._fk['residual_m'] = fk.cond, fk.residual
         if fk.converged:
@@ -252,13 +301,13 @@ class StewartControllerNode(Node):
         if self._last_cmd is not None:
             err = lengths - self._last_cmd.lengths
             self._fk['tracking_error_max_m'] = float(np.max(np.abs(err)))
-            self._fk['tracking_error_rms_m'] = float(np.sqrt(np.mean(err ** 2)))
+            self._fk['tracking_error_rms_m'] = float(np.sqrt(np.mean(err**2)))
 
     # -- output ------------------------------------------------------------------------------
 
     def _publish(self, cmd: LegCommand, stamp_ns: int) -> None:
         if self._last_cmd_ns is not None and stamp_ns - self._last_cmd_ns < self._dt_ns:
-            self.counts['short_tick_intervals'] += 1   # commands closer than control_dt_s
+            self.counts['short_tick_intervals'] += 1  # commands closer than control_dt_s
         msg = JointTrajectory()
         ns_to_stamp(stamp_ns, msg.header.stamp)
         msg.header.frame_id = FRAME_DECK
@@ -287,8 +336,16 @@ class StewartControllerNode(Node):
             'qos_reliability': self.qos_watch.config.qos_reliability,
             'incompatible_qos': self.qos_watch.incompatible_total,
         }
-        for key in ('commands_published', 'stale_timer_commands', 'beyond_horizon', 'before_path',
-                    'short_tick_intervals', 'fk_solves', 'fk_singular', 'fk_not_converged'):
+        for key in (
+            'commands_published',
+            'stale_timer_commands',
+            'beyond_horizon',
+            'before_path',
+            'short_tick_intervals',
+            'fk_solves',
+            'fk_singular',
+            'fk_not_converged',
+        ):
             values[key] = self.counts[key]
         for key in ('commands', 'holds', 'neutral_returns', 'projections', 'invalid_input'):
             values[f'controller_{key}'] = c[key]
@@ -300,8 +357,14 @@ class StewartControllerNode(Node):
         values['cond_command'] = jacobian_condition(self.geom, q) if q is not None else math.nan
         for key, v in self._fk.items():
             values[f'fk_{key}' if not key.startswith('tracking') else key] = v
-        now = Counter({'rej': self.rejections.total, 'proj': c['projections'], 'hold': c['holds'] + c['neutral_returns'],
-                       'lim': sum(c[k] for k in c if k.startswith('limit_'))})
+        now = Counter(
+            {
+                'rej': self.rejections.total,
+                'proj': c['projections'],
+                'hold': c['holds'] + c['neutral_returns'],
+                'lim': sum(c[k] for k in c if k.startswith('limit_')),
+            }
+        )
         delta = now - self._diag_prev
         self._diag_prev = now
         problems = []

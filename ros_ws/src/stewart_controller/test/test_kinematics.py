@@ -1,4 +1,5 @@
 """Kinematics (Eq. 1-3): conventions, inverse Jacobian, forward kinematics, workspace check."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -8,8 +9,17 @@ from scipy.spatial.transform import Rotation
 from stewart_controller.compensation import CompensationController, ControllerConfig
 from stewart_controller.geometry import GeometryError, StewartGeometry
 from stewart_controller.kinematics import (
-    KinematicsError, euler_rate_matrix, forward_kinematics, inverse_jacobian, inverse_kinematics,
-    is_reachable, jacobian_condition, joint_angles_deg, leg_velocities, rotation_matrix, rpy_from_matrix,
+    KinematicsError,
+    euler_rate_matrix,
+    forward_kinematics,
+    inverse_jacobian,
+    inverse_kinematics,
+    is_reachable,
+    jacobian_condition,
+    joint_angles_deg,
+    leg_velocities,
+    rotation_matrix,
+    rpy_from_matrix,
 )
 
 
@@ -38,7 +48,9 @@ def test_euler_rate_matrix_maps_rates_to_angular_velocity() -> None:
         assert np.linalg.det(euler_rate_matrix(*rpy)) == pytest.approx(np.cos(rpy[1]), abs=1e-14)
 
 
-def test_inverse_jacobian_matches_central_differences(geom: StewartGeometry, workspace_poses) -> None:
+def test_inverse_jacobian_matches_central_differences(
+    geom: StewartGeometry, workspace_poses
+) -> None:
     """Analytic J⁻¹ = ∂L/∂q vs central differences, ≤ 1e-6 relative (Frobenius, per pose).
 
     h = 1e-5: truncation ~ h² |L'''| ~ 1e-10, rounding ~ eps·L/h ~ 1e-10, both ≪ 1e-6.
@@ -46,8 +58,13 @@ def test_inverse_jacobian_matches_central_differences(geom: StewartGeometry, wor
     h = 1e-5
     worst = 0.0
     for q in workspace_poses(geom, 300, seed=2):
-        fd = np.column_stack([(inverse_kinematics(geom, q + h * e) - inverse_kinematics(geom, q - h * e)) / (2 * h)
-                              for e in np.eye(6)])
+        fd = np.column_stack(
+            [
+                (inverse_kinematics(geom, q + h * e) - inverse_kinematics(geom, q - h * e))
+                / (2 * h)
+                for e in np.eye(6)
+            ]
+        )
         jinv = inverse_jacobian(geom, q)
         worst = max(worst, np.linalg.norm(jinv - fd) / np.linalg.norm(fd))
         assert np.max(np.abs(jinv - fd)) <= 1e-6 * np.max(np.abs(fd))
@@ -55,12 +72,16 @@ def test_inverse_jacobian_matches_central_differences(geom: StewartGeometry, wor
     print(f'J^-1 vs central differences: worst relative error {worst:.2e}')
 
 
-def test_leg_velocities_are_time_derivative_of_leg_lengths(geom: StewartGeometry, workspace_poses) -> None:
+def test_leg_velocities_are_time_derivative_of_leg_lengths(
+    geom: StewartGeometry, workspace_poses
+) -> None:
     rng = np.random.default_rng(3)
     h = 1e-6
     for q in workspace_poses(geom, 50, seed=3):
         qdot = rng.normal(size=6) * [0.3, 0.3, 0.3, 0.2, 0.2, 0.2]
-        fd = (inverse_kinematics(geom, q + h * qdot) - inverse_kinematics(geom, q - h * qdot)) / (2 * h)
+        fd = (inverse_kinematics(geom, q + h * qdot) - inverse_kinematics(geom, q - h * qdot)) / (
+            2 * h
+        )
         np.testing.assert_allclose(leg_velocities(geom, q, qdot), fd, atol=1e-8)
 
 
@@ -81,11 +102,15 @@ def test_fk_inverts_ik_over_1000_random_poses(geom: StewartGeometry, workspace_p
     errs = np.array(errs)
     assert errs[:, :3].max() <= 1e-9
     assert errs[:, 3:].max() <= 1e-9
-    print(f'FK cold start: iterations max {max(iters)} mean {np.mean(iters):.2f}; '
-          f'max error {errs[:, :3].max():.1e} m, {errs[:, 3:].max():.1e} rad')
+    print(
+        f'FK cold start: iterations max {max(iters)} mean {np.mean(iters):.2f}; '
+        f'max error {errs[:, :3].max():.1e} m, {errs[:, 3:].max():.1e} rad'
+    )
 
 
-def test_fk_converges_within_10_iterations_from_previous_tick(geom: StewartGeometry, deck_motion) -> None:
+def test_fk_converges_within_10_iterations_from_previous_tick(
+    geom: StewartGeometry, deck_motion
+) -> None:
     """Along a Beaufort-4 compensation trajectory at 50 Hz, warm-started FK needs ≤ 10 updates."""
     ctrl = CompensationController(geom, ControllerConfig(), 0.02)
     t = np.arange(0.0, 120.0, 0.02)
@@ -100,8 +125,10 @@ def test_fk_converges_within_10_iterations_from_previous_tick(geom: StewartGeome
         q_prev = fk.q
     assert max(iters) <= 10
     assert err <= 1e-9
-    print(f'FK warm start (Beaufort 4, 50 Hz, {len(iters)} ticks): iterations max {max(iters)} '
-          f'mean {np.mean(iters):.2f}; max error {err:.1e}')
+    print(
+        f'FK warm start (Beaufort 4, 50 Hz, {len(iters)} ticks): iterations max {max(iters)} '
+        f'mean {np.mean(iters):.2f}; max error {err:.1e}'
+    )
 
 
 def test_singular_configuration_is_reported(geom: StewartGeometry) -> None:
@@ -112,11 +139,11 @@ def test_singular_configuration_is_reported(geom: StewartGeometry) -> None:
     fk = forward_kinematics(geom, inverse_kinematics(geom, q), q + 1e-3)
     assert not fk.converged and fk.reason == 'singular'
     assert np.all(np.isnan(fk.q))
-    assert not is_reachable(geom, q).ok                      # out of stroke with the default legs
+    assert not is_reachable(geom, q).ok  # out of stroke with the default legs
     long_legs = StewartGeometry(leg_max_m=5.0, joint_angle_max_deg=80.0)
-    r = is_reachable(long_legs, q, cond_max=1e3)             # within stroke and cones, but singular
+    r = is_reachable(long_legs, q, cond_max=1e3)  # within stroke and cones, but singular
     assert not r.ok and r.reasons == (r.reasons[0],) and r.reasons[0].startswith('singular:')
-    assert is_reachable(long_legs, q).ok                     # without cond_max only limits count
+    assert is_reachable(long_legs, q).ok  # without cond_max only limits count
     # planar pose (all legs horizontal): ∂L/∂z = 0 for every leg
     q0 = geom.neutral_pose.copy()
     q0[2] = 0.0
@@ -127,7 +154,9 @@ def test_singular_configuration_is_reported(geom: StewartGeometry) -> None:
 
 def test_non_convergence_is_reported(geom: StewartGeometry) -> None:
     """Leg lengths no rigid pose can have (one leg 10 m, five 1.7 m): converged False, q NaN."""
-    fk = forward_kinematics(geom, np.array([1.7, 1.7, 1.7, 1.7, 1.7, 10.0]), geom.neutral_pose, max_iter=30)
+    fk = forward_kinematics(
+        geom, np.array([1.7, 1.7, 1.7, 1.7, 1.7, 10.0]), geom.neutral_pose, max_iter=30
+    )
     assert not fk.converged and fk.reason in ('not_converged', 'singular')
     assert np.all(np.isnan(fk.q)) and fk.residual > 1e-3
 
@@ -147,7 +176,7 @@ def test_reachability_reports_stroke_and_joint_angle(geom: StewartGeometry) -> N
     r = is_reachable(geom, up)
     assert not r.ok and all(s.startswith('stroke:') and 'leg_max_m' in s for s in r.reasons)
     assert len(r.reasons) == 6
-    down = geom.neutral_pose - [0, 0, 1.6, 0, 0, 0]      # horizontal span 1.54 m, height 0.6 m
+    down = geom.neutral_pose - [0, 0, 1.6, 0, 0, 0]  # horizontal span 1.54 m, height 0.6 m
     assert any('leg_min_m' in s for s in is_reachable(geom, down).reasons)
     # tighter joint cones: neutral (35.05°) still fine, a 0.4 m sway tilts some legs past 40°
     tight = StewartGeometry(joint_angle_max_deg=40.0)

@@ -1,41 +1,55 @@
 """stewart_controller_node in-process: one command per Path, rejections, staleness, diagnostics."""
+
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
+from stewart_controller.compensation import CompensationController, sample_trajectory
+from stewart_controller.kinematics import inverse_kinematics
+from stewart_controller.stewart_controller_node import StewartControllerNode
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import (
-    CLOCK, CLOCK_QOS, DATA_QOS, DECK_POSE_PREDICTED, DIAG_QOS, DIAGNOSTICS, JOINT_STATES, LEG_COMMAND,
+    CLOCK,
+    CLOCK_QOS,
+    DATA_QOS,
+    DECK_POSE_PREDICTED,
+    DIAG_QOS,
+    DIAGNOSTICS,
+    JOINT_STATES,
+    LEG_COMMAND,
     LEG_NAMES,
 )
 from wavecomp_common.pose import pose_to_vector, vector_to_pose
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
 
-from stewart_controller.compensation import CompensationController, sample_trajectory
-from stewart_controller.kinematics import inverse_kinematics
-from stewart_controller.stewart_controller_node import StewartControllerNode
-
 DT_NS = 20_000_000
-T0_NS = 10 * NS          # first tick at 10 s sim time
+T0_NS = 10 * NS  # first tick at 10 s sim time
 
 
 def deck_at(t_s: float) -> np.ndarray:
-    return np.array([0.0, 0.0, 0.3 * np.sin(0.9 * t_s), 0.06 * np.sin(0.7 * t_s + 1.0),
-                     0.03 * np.sin(1.1 * t_s + 2.0), 0.0])
+    return np.array(
+        [
+            0.0,
+            0.0,
+            0.3 * np.sin(0.9 * t_s),
+            0.06 * np.sin(0.7 * t_s + 1.0),
+            0.03 * np.sin(1.1 * t_s + 2.0),
+            0.0,
+        ]
+    )
 
 
 def make_path(stamp_ns: int, n: int = 50, frame: str = 'world', step_ns: int = DT_NS) -> Path:
@@ -57,8 +71,9 @@ class Harness:
     """The controller node plus a peer node publishing inputs and recording outputs."""
 
     def __init__(self, ctx: object, overrides: list[Parameter]) -> None:
-        self.node = StewartControllerNode(context=ctx, parameter_overrides=[
-            Parameter('use_sim_time', value=True), *overrides])
+        self.node = StewartControllerNode(
+            context=ctx, parameter_overrides=[Parameter('use_sim_time', value=True), *overrides]
+        )
         self.peer = Node('peer', context=ctx)
         self.path_pub = self.peer.create_publisher(Path, DECK_POSE_PREDICTED, DATA_QOS)
         self.clock_pub = self.peer.create_publisher(Clock, CLOCK, CLOCK_QOS)
@@ -70,9 +85,13 @@ class Harness:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.ex.add_node(self.peer)
-        assert self.spin_until(lambda: self.path_pub.get_subscription_count() > 0
-                               and self.clock_pub.get_subscription_count() > 0
-                               and len(self.peer.get_publishers_info_by_topic(LEG_COMMAND)) > 0)
+        assert self.spin_until(
+            lambda: (
+                self.path_pub.get_subscription_count() > 0
+                and self.clock_pub.get_subscription_count() > 0
+                and len(self.peer.get_publishers_info_by_topic(LEG_COMMAND)) > 0
+            )
+        )
 
     def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
         """Bounded spin until ``cond()`` (wall timeout)."""
@@ -116,6 +135,7 @@ def harness_factory(ros_context: object):
         h = Harness(ros_context, [Parameter(k, value=v) for k, v in params.items()])
         made.append(h)
         return h
+
     yield make
     for h in made:
         h.close()
@@ -134,7 +154,11 @@ def test_one_command_per_path_with_its_stamp(harness_factory, limits_check) -> N
     assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == stamps
     for c in h.cmds:
         assert c.header.frame_id == 'deck' and list(c.joint_names) == list(LEG_NAMES)
-        assert len(c.points) == 1 and len(c.points[0].positions) == 6 and len(c.points[0].velocities) == 6
+        assert (
+            len(c.points) == 1
+            and len(c.points[0].positions) == 6
+            and len(c.points[0].velocities) == 6
+        )
         assert c.points[0].time_from_start.sec == 0 and c.points[0].time_from_start.nanosec == 0
     # the node is the pure controller fed the Path sampled at t + τ (same numbers, no hidden state)
     ref = CompensationController(h.node.geom, h.node.cfg, 0.02)
@@ -147,12 +171,15 @@ def test_one_command_per_path_with_its_stamp(harness_factory, limits_check) -> N
         expect.append(ref.command(s / NS, smp.pose, smp.velocity))
     # 1e-9: the node's window-only quaternion→Euler conversion differs by rounding only
     np.testing.assert_allclose(_positions(h.cmds), [e.lengths for e in expect], atol=1e-9)
-    np.testing.assert_allclose([c.points[0].velocities for c in h.cmds], [e.velocities for e in expect], atol=1e-9)
+    np.testing.assert_allclose(
+        [c.points[0].velocities for c in h.cmds], [e.velocities for e in expect], atol=1e-9
+    )
 
     class _Cmd:  # adapter for the shared limits check
         def __init__(self, m: JointTrajectory) -> None:
             self.lengths = np.array(m.points[0].positions)
             self.velocities = np.array(m.points[0].velocities)
+
     limits_check(h.node.geom, 0.02, [_Cmd(c) for c in h.cmds])
     assert h.node.rejections.total == 0 and h.node.counts['beyond_horizon'] == 0
 
@@ -161,17 +188,17 @@ def test_bad_paths_are_rejected_counted_and_held(harness_factory) -> None:
     h = harness_factory()
     t = [T0_NS + k * DT_NS for k in range(10)]
     h.send(make_path(t[0]))
-    h.send(make_path(t[1], n=0))                                  # empty
-    h.send(make_path(t[2], frame='map'))                          # wrong frame
+    h.send(make_path(t[1], n=0))  # empty
+    h.send(make_path(t[2], frame='map'))  # wrong frame
     nan = make_path(t[3])
     nan.poses[7].pose.position.z = float('nan')
-    h.send(nan)                                                   # non-finite
+    h.send(nan)  # non-finite
     back = make_path(t[4])
     back.poses[5].header.stamp = back.poses[4].header.stamp
-    h.send(back)                                                  # pose stamps not increasing
-    h.send(make_path(t[2]), answered=False)                      # out of order: nothing
-    h.send(make_path(t[4]), answered=False)                      # already answered: nothing
-    h.send(make_path(t[5], n=3))                                  # τ beyond the horizon: last pose
+    h.send(back)  # pose stamps not increasing
+    h.send(make_path(t[2]), answered=False)  # out of order: nothing
+    h.send(make_path(t[4]), answered=False)  # already answered: nothing
+    h.send(make_path(t[5], n=3))  # τ beyond the horizon: last pose
     h.send(make_path(t[6]))
     h.settle()
     # a Path older than stale_timeout_s by the node clock (realtime lag): held. The stale timer is
@@ -179,10 +206,25 @@ def test_bad_paths_are_rejected_counted_and_held(harness_factory) -> None:
     h.node._stale_timer.cancel()
     h.set_clock(t[7] + 300_000_000)
     h.send(make_path(t[7]))
-    assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == [t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]]
-    assert dict(h.node.rejections.counts) == {'empty': 1, 'wrong_frame': 1, 'non_finite': 1,
-                                              'stamps_not_increasing': 1, 'out_of_order': 1,
-                                              'duplicate_stamp': 1, 'stale': 1}
+    assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == [
+        t[0],
+        t[1],
+        t[2],
+        t[3],
+        t[4],
+        t[5],
+        t[6],
+        t[7],
+    ]
+    assert dict(h.node.rejections.counts) == {
+        'empty': 1,
+        'wrong_frame': 1,
+        'non_finite': 1,
+        'stamps_not_increasing': 1,
+        'out_of_order': 1,
+        'duplicate_stamp': 1,
+        'stale': 1,
+    }
     assert h.node.counts['mode_hold'] == 5 and h.node.counts['mode_track'] == 3
     assert h.node.counts['beyond_horizon'] == 1
     geom = h.node.geom
@@ -193,20 +235,24 @@ def test_bad_paths_are_rejected_counted_and_held(harness_factory) -> None:
 def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factory) -> None:
     """With sim time: no Paths → hold, then neutral return, stamped with the clock; a late Path
     for an answered tick is not answered again; /diagnostics once per sim second."""
-    h = harness_factory(**{'controller.stale_timeout_s': 0.1, 'controller.neutral_return_after_s': 0.3})
+    h = harness_factory(
+        **{'controller.stale_timeout_s': 0.1, 'controller.neutral_return_after_s': 0.3}
+    )
     geom = h.node.geom
     js = JointState()
     js.name = list(LEG_NAMES)
-    js.position = [float(x) for x in inverse_kinematics(geom, geom.neutral_pose + [0, 0, 0.1, 0.02, 0, 0])]
+    js.position = [
+        float(x) for x in inverse_kinematics(geom, geom.neutral_pose + [0, 0, 0.1, 0.02, 0, 0])
+    ]
     clock = [T0_NS + k * DT_NS for k in range(60)]
-    for c in clock[:40]:                                            # 0.8 s without any Path
+    for c in clock[:40]:  # 0.8 s without any Path
         h.set_clock(c)
         h.js_pub.publish(js)
         h.settle(5)
     stale = [stamp_to_ns(m.header.stamp) for m in h.cmds]
     assert stale and all(s in clock for s in stale)
-    assert stale == sorted(set(stale))                              # strictly increasing, no repeats
-    assert stale[0] - clock[0] >= 0.1 * NS                          # only after stale_timeout_s
+    assert stale == sorted(set(stale))  # strictly increasing, no repeats
+    assert stale[0] - clock[0] >= 0.1 * NS  # only after stale_timeout_s
     assert h.node.counts['stale_timer_commands'] == len(stale)
     assert h.node.counts['mode_hold'] > 0 and h.node.counts['mode_neutral_return'] > 0
     # the predictor comes back: per tick the clock first, then its Path (lockstep order)
@@ -216,34 +262,47 @@ def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factor
         h.path_pub.publish(make_path(c))
         h.settle(10)
     stamps = [stamp_to_ns(m.header.stamp) for m in h.cmds]
-    assert stamps == sorted(set(stamps))                            # never two answers for a tick
-    assert set(clock[41:]) <= set(stamps)                           # every tick answered
-    assert h.node.counts['mode_track'] >= len(clock) - 42           # by the Paths, not the timer
+    assert stamps == sorted(set(stamps))  # never two answers for a tick
+    assert set(clock[41:]) <= set(stamps)  # every tick answered
+    assert h.node.counts['mode_track'] >= len(clock) - 42  # by the Paths, not the timer
     # /diagnostics: clock ran 10.0 → 11.18 s: one or two messages at the 1 s period
     h.set_clock(clock[-1] + NS)
     h.settle(20)
     assert 1 <= len(h.diags) <= 3
     values = {kv.key: kv.value for kv in h.diags[-1].status[0].values}
     assert h.diags[-1].status[0].name.endswith('stewart_controller')
-    for key in ('stale_timer_commands', 'commands_published', 'controller_projections', 'rejections',
-                'fk_iterations_last', 'tracking_error_max_m', 'cond_command', 'lead_time_s'):
+    for key in (
+        'stale_timer_commands',
+        'commands_published',
+        'controller_projections',
+        'rejections',
+        'fk_iterations_last',
+        'tracking_error_max_m',
+        'cond_command',
+        'lead_time_s',
+    ):
         assert key in values, key
     assert int(values['fk_solves']) > 0 and int(values['fk_iterations_last']) <= 10
     assert float(values['lead_time_s']) == pytest.approx(0.21)
 
 
-@pytest.mark.parametrize('params,match', [
-    ({'controller.stale_timeout_s': 0.01}, r'controller\.stale_timeout_s.*allowed'),
-    ({'geometry.leg_min_m': 0.0}, r'geometry\.leg_min_m out of range Min: 0\.1, Max: 20\.0'),
-    ({'geometry.leg_min_m': 3.0}, r'geometry.*neutral pose unreachable'),
-    ({'controller.pad_height_m': 4.0}, r'controller\.pad_height_m: 4\.0 m is not reachable'),
-    ({'control_dt_s': 5.0}, r'control_dt_s out of range'),
-    ({'controller.yaw_hold': 3.0}, r"controller\.yaw_hold.*expecting type 'BOOL'"),
-])
+@pytest.mark.parametrize(
+    'params,match',
+    [
+        ({'controller.stale_timeout_s': 0.01}, r'controller\.stale_timeout_s.*allowed'),
+        ({'geometry.leg_min_m': 0.0}, r'geometry\.leg_min_m out of range Min: 0\.1, Max: 20\.0'),
+        ({'geometry.leg_min_m': 3.0}, r'geometry.*neutral pose unreachable'),
+        ({'controller.pad_height_m': 4.0}, r'controller\.pad_height_m: 4\.0 m is not reachable'),
+        ({'control_dt_s': 5.0}, r'control_dt_s out of range'),
+        ({'controller.yaw_hold': 3.0}, r"controller\.yaw_hold.*expecting type 'BOOL'"),
+    ],
+)
 def test_config_errors_name_the_parameter(ros_context: object, params: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        node = StewartControllerNode(context=ros_context,
-                                     parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+        node = StewartControllerNode(
+            context=ros_context,
+            parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+        )
         node.destroy_node()
 
 
@@ -252,10 +311,22 @@ def test_executable_exits_2_with_a_one_line_config_error(ros_domain_id: int) -> 
     import os
     import subprocess
     import sys
+
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id))
-    proc = subprocess.run([sys.executable, '-m', 'stewart_controller.stewart_controller_node', '--ros-args',
-                           '-p', 'controller.neutral_return_speed_mps:=5.0'],
-                          capture_output=True, text=True, timeout=60, env=env)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'stewart_controller.stewart_controller_node',
+            '--ros-args',
+            '-p',
+            'controller.neutral_return_speed_mps:=5.0',
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
     assert proc.returncode == 2
     assert 'configuration error: controller.neutral_return_speed_mps: 5.0 exceeds' in proc.stderr
 
@@ -274,10 +345,14 @@ def test_lead_time_follows_the_announced_filter_delay(harness_factory) -> None:
     tau0 = h.node.controller.lead_time_s
     t_start = (T0_NS + 10 * DT_NS) / NS
     msg = DiagnosticArray()
-    for ch in range(3):                       # heave 0.02 -> 0.05 s; roll, pitch unchanged
+    for ch in range(3):  # heave 0.02 -> 0.05 s; roll, pitch unchanged
         st = DiagnosticStatus()
-        fill_status(st, KeyValue, DelayChange(ch, t_start, 0.1, 0.02, 0.05 if ch == 0 else 0.02, 1.6),
-                    'hinf_filter')
+        fill_status(
+            st,
+            KeyValue,
+            DelayChange(ch, t_start, 0.1, 0.02, 0.05 if ch == 0 else 0.02, 1.6),
+            'hinf_filter',
+        )
         msg.status.append(st)
     pub.publish(msg)
     assert h.spin_until(lambda: h.node.counts['filter_delay_changes'] == 3)
@@ -287,12 +362,17 @@ def test_lead_time_follows_the_announced_filter_delay(harness_factory) -> None:
         h.send(make_path(s))
         taus.append(h.node._tau_ns / NS)
     # mean over channels: +0.03/3 = +10 ms after the 0.1 s blend, linear in between (1 ns rounding)
-    expect = [tau0 + 0.01 * min(1.0, max(0.0, (k * DT_NS / NS - 10 * DT_NS / NS) / 0.1)) for k in range(20)]
+    expect = [
+        tau0 + 0.01 * min(1.0, max(0.0, (k * DT_NS / NS - 10 * DT_NS / NS) / 0.1))
+        for k in range(20)
+    ]
     np.testing.assert_allclose(taus, expect, atol=2e-9)
     assert h.node.counts['filter_delay_late'] == 0
     # the commands sample the Path at the scheduled τ (last one: τ0 + 10 ms)
     ref = CompensationController(h.node.geom, h.node.cfg, 0.02)
-    assert h.node.lead_time_at_s((T0_NS + 19 * DT_NS) / NS) == pytest.approx(ref.lead_time_s + 0.01, abs=1e-12)
+    assert h.node.lead_time_at_s((T0_NS + 19 * DT_NS) / NS) == pytest.approx(
+        ref.lead_time_s + 0.01, abs=1e-12
+    )
     # an invalid announcement is rejected and counted, τ unchanged
     bad = DiagnosticArray()
     st = DiagnosticStatus()

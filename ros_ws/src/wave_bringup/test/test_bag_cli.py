@@ -1,4 +1,5 @@
 """``wavecomp bag info|recover``, ``wavecomp replay`` argv handling, and the benchmark helpers."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -7,10 +8,10 @@ import pytest
 
 from wave_bringup.bag.bench import bench_writer, format_bench
 from wave_bringup.bag.cli import bag_main
+from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.replay import parse_remaps, replay_main
 from wave_bringup.bag.samples import CONTRACT_TOPICS, cdr, contract_samples
 from wave_bringup.bag.writer import BagWriter
-from wave_bringup.bag.errors import BagError
 
 
 def small_bag(directory: Path, ticks: int = 5) -> Path:
@@ -22,7 +23,9 @@ def small_bag(directory: Path, ticks: int = 5) -> Path:
     return directory
 
 
-def test_bag_info_prints_like_ros2_bag_info(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_bag_info_prints_like_ros2_bag_info(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     bag = small_bag(tmp_path / 'run')
     assert bag_main(['info', str(bag)]) == 0
     out = capsys.readouterr().out
@@ -38,7 +41,7 @@ def test_bag_recover_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     data = (bag / 'run_0.mcap').read_bytes()
     killed = tmp_path / 'killed'
     killed.mkdir()
-    (killed / 'killed_0.mcap').write_bytes(data[:len(data) // 2])
+    (killed / 'killed_0.mcap').write_bytes(data[: len(data) // 2])
     assert bag_main(['info', str(killed)]) == 1
     assert 'recover' in capsys.readouterr().err
     assert bag_main(['recover', str(killed)]) == 0
@@ -53,8 +56,20 @@ def test_bag_recover_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 def test_replay_cli(tmp_path: Path, ros_domain_id: int, capsys: pytest.CaptureFixture[str]) -> None:
     bag = small_bag(tmp_path / 'run')
-    argv = [str(bag), '--rate', '10', '--clock', '--quiet', '--domain-id', str(ros_domain_id),
-            '--topics', '/deck/pose_true', '/clock', '--remap', '/deck/pose_true:=/x']
+    argv = [
+        str(bag),
+        '--rate',
+        '10',
+        '--clock',
+        '--quiet',
+        '--domain-id',
+        str(ros_domain_id),
+        '--topics',
+        '/deck/pose_true',
+        '/clock',
+        '--remap',
+        '/deck/pose_true:=/x',
+    ]
     assert replay_main(argv) == 0
     out = capsys.readouterr().out
     assert out.startswith('replayed 5 messages on 1 topics') and '5 /clock' in out
@@ -75,7 +90,14 @@ def test_parse_remaps() -> None:
 def test_bench_writer_and_format() -> None:
     w = bench_writer(n_ticks=100)
     assert w['messages'] == 1000 and w['msgs_per_s'] > 1000 and w['compression_ratio'] > 1.0
-    rec = {'tick_hz': 50.0, 'recorded_per_s': 500.0, 'sent': 10, 'recorded': 10, 'lost': 0,
-           'cpu_percent': 5.0, 'cpu_ms_per_1k_msgs': 100.0}
+    rec = {
+        'tick_hz': 50.0,
+        'recorded_per_s': 500.0,
+        'sent': 10,
+        'recorded': 10,
+        'lost': 0,
+        'cpu_percent': 5.0,
+        'cpu_ms_per_1k_msgs': 100.0,
+    }
     text = format_bench({'writer': w, 'default': rec, 'burst': dict(rec, tick_hz=500.0)})
     assert 'bag writer alone' in text and 'recorder @ default rates (50 Hz x 10)' in text

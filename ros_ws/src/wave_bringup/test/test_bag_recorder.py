@@ -1,5 +1,6 @@
 """RecorderNode in-process: what is published is what the bag holds (read back with rosbags),
 QoS adaptation, late topics, filters, diagnostics; record -> replay -> re-record round trip."""
+
 from __future__ import annotations
 
 import time
@@ -24,21 +25,27 @@ TICK_S = 0.02
 
 
 def make_recorder(ctx: Any, out: Path, **params: Any) -> RecorderNode:
-    defaults: dict[str, Any] = {'output_dir': str(out), 'diagnostics_period_s': 60.0,
-                                'discovery_period_s': 0.05}
+    defaults: dict[str, Any] = {
+        'output_dir': str(out),
+        'diagnostics_period_s': 60.0,
+        'discovery_period_s': 0.05,
+    }
     defaults.update(params)
-    return RecorderNode(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                          for k, v in defaults.items()])
+    return RecorderNode(
+        context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in defaults.items()]
+    )
 
 
 class Publishers:
     """One node with a publisher per contract topic."""
 
-    def __init__(self, ctx: Any, topics: dict[str, str] = CONTRACT_TOPICS,
-                 qos: QoSProfile = DATA_QOS) -> None:
+    def __init__(
+        self, ctx: Any, topics: dict[str, str] = CONTRACT_TOPICS, qos: QoSProfile = DATA_QOS
+    ) -> None:
         self.node = Node('sample_pub', context=ctx)
-        self.pubs = {t: self.node.create_publisher(message_class(ty), t, qos)
-                     for t, ty in topics.items()}
+        self.pubs = {
+            t: self.node.create_publisher(message_class(ty), t, qos) for t, ty in topics.items()
+        }
 
     def publish_ticks(self, samples: list, tick_s: float) -> list[float]:
         """Publish tick by tick (one message per topic per tick) at ``tick_s``; wall times."""
@@ -49,7 +56,7 @@ class Publishers:
             target = t0 + (i // per_tick) * tick_s
             while time.perf_counter() < target:
                 time.sleep(0.0005)
-            for s in samples[i:i + per_tick]:
+            for s in samples[i : i + per_tick]:
                 self.pubs[s.topic].publish(s.msg)
                 times.append(time.perf_counter())
         return times
@@ -67,6 +74,7 @@ def recorder_status(topic: str, data: bytes) -> bool:
         return False
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.serialization import deserialize_message
+
     return any(s.name == '/recorder' for s in deserialize_message(data, DiagnosticArray).status)
 
 
@@ -83,14 +91,18 @@ def read_bag(path: Path) -> dict[str, list[tuple[int, bytes, Any]]]:
 def test_records_every_contract_message(ros_context: Any, tmp_path: Path) -> None:
     samples = contract_samples(40, seed=1)
     pubs = Publishers(ros_context)
-    rec = make_recorder(ros_context, tmp_path / 'bag',
-                        custom_data_json='{"config_hash": "abc123", "predictor": "ar", "seed": 4}')
+    rec = make_recorder(
+        ros_context,
+        tmp_path / 'bag',
+        custom_data_json='{"config_hash": "abc123", "predictor": "ar", "seed": 4}',
+    )
     with SpinThread(ros_context, rec):
         assert wait_for(lambda: ready(rec, CONTRACT_TOPICS), 10.0)
         pubs.publish_ticks(samples, 0.002)
-        assert wait_for(lambda: all(rec.message_counts.get(t, 0) >= 40 for t in CONTRACT_TOPICS),
-                        10.0), rec.message_counts
-        time.sleep(0.2)   # nothing more arrives
+        assert wait_for(
+            lambda: all(rec.message_counts.get(t, 0) >= 40 for t in CONTRACT_TOPICS), 10.0
+        ), rec.message_counts
+        time.sleep(0.2)  # nothing more arrives
     rec.close()
     rec.destroy_node()
     got = read_bag(tmp_path / 'bag')
@@ -112,20 +124,21 @@ def test_records_every_contract_message(ros_context: Any, tmp_path: Path) -> Non
     assert [q['durability'] for q in top.offered_qos_profiles] == ['volatile']
     msgs = [m for m in read_messages(tmp_path / 'bag') if m.topic in CONTRACT_TOPICS]
     assert len(msgs) == len(samples)
-    assert all(m.publish_time > 0 for m in msgs)   # DDS source timestamps
+    assert all(m.publish_time > 0 for m in msgs)  # DDS source timestamps
 
 
 def test_latched_late_topics_and_filters(ros_context: Any, tmp_path: Path) -> None:
     node = Node('late_pub', context=ros_context)
-    latched_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    latched_qos = QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
     from std_msgs.msg import String
+
     latched = node.create_publisher(String, '/config/latched', latched_qos)
     latched.publish(String(data='before the recorder'))
     skipped = node.create_publisher(String, '/skipped', 10)
     rec = make_recorder(ros_context, tmp_path / 'bag', exclude_topics=['/skipped'])
-    only = make_recorder(ros_context, tmp_path / 'only', topics=['late/topic'],
-                         bag_name='only_bag')
+    only = make_recorder(ros_context, tmp_path / 'only', topics=['late/topic'], bag_name='only_bag')
     with SpinThread(ros_context, rec, only):
         assert wait_for(lambda: rec.message_counts.get('/config/latched', 0) == 1, 10.0)
         late = node.create_publisher(String, 'late/topic', DATA_QOS)
@@ -133,8 +146,13 @@ def test_latched_late_topics_and_filters(ros_context: Any, tmp_path: Path) -> No
         for i in range(5):
             late.publish(String(data=f'late {i}'))
             skipped.publish(String(data='x'))
-        assert wait_for(lambda: rec.message_counts.get('/late/topic', 0) == 5
-                        and only.message_counts.get('/late/topic', 0) == 5, 10.0)
+        assert wait_for(
+            lambda: (
+                rec.message_counts.get('/late/topic', 0) == 5
+                and only.message_counts.get('/late/topic', 0) == 5
+            ),
+            10.0,
+        )
     for r in (rec, only):
         r.close()
         r.destroy_node()
@@ -143,18 +161,26 @@ def test_latched_late_topics_and_filters(ros_context: Any, tmp_path: Path) -> No
     assert [v['data'] for _, _, v in got['/late/topic']] == [f'late {i}' for i in range(5)]
     assert '/skipped' not in got and '/skipped' not in bag_info(tmp_path / 'bag').counts
     info = bag_info(tmp_path / 'bag')
-    assert [q['durability'] for q in info.topic('/config/latched').offered_qos_profiles] == \
-        ['transient_local']
+    assert [q['durability'] for q in info.topic('/config/latched').offered_qos_profiles] == [
+        'transient_local'
+    ]
     assert bag_info(tmp_path / 'only').counts == {'/late/topic': 5}
     assert (tmp_path / 'only' / 'only_bag_0.mcap').is_file()
 
 
 def test_diagnostics_report_subscriptions(ros_context: Any, tmp_path: Path) -> None:
     from diagnostic_msgs.msg import DiagnosticArray
+
     node = Node('diag_listener', context=ros_context)
     seen: list[dict[str, str]] = []
-    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: seen.extend(
-        {kv.key: kv.value for kv in s.values} for s in m.status if s.name == '/recorder'), 10)
+    node.create_subscription(
+        DiagnosticArray,
+        '/diagnostics',
+        lambda m: seen.extend(
+            {kv.key: kv.value for kv in s.values} for s in m.status if s.name == '/recorder'
+        ),
+        10,
+    )
     rec = make_recorder(ros_context, tmp_path / 'bag', diagnostics_period_s=0.1)
     with SpinThread(ros_context, rec, node):
         assert wait_for(lambda: any(int(d.get('subscribed_topics', 0)) >= 1 for d in seen), 10.0)
@@ -182,8 +208,12 @@ def test_round_trip_record_replay_rerecord(ros_context: Any, tmp_path: Path) -> 
     second = make_recorder(ros_context, tmp_path / 'b', topics=topics)
     replayer = Node('replayer', context=ros_context)
     with SpinThread(ros_context, second):
-        stats = replay_bag(replayer, str(tmp_path / 'a'), wait_for_subscribers_s=10.0,
-                           ready=lambda: ready(second, topics))
+        stats = replay_bag(
+            replayer,
+            str(tmp_path / 'a'),
+            wait_for_subscribers_s=10.0,
+            ready=lambda: ready(second, topics),
+        )
         assert stats.messages == len(samples)
         assert wait_for(lambda: sum(second.message_counts.values()) >= len(samples), 10.0)
         time.sleep(0.2)
@@ -197,8 +227,12 @@ def test_round_trip_record_replay_rerecord(ros_context: Any, tmp_path: Path) -> 
         assert [m.data for m in a if m.topic == topic] == [m.data for m in b if m.topic == topic]
     # same relative timing: message i of a topic keeps its offset (anchored at the median
     # offset, so one late first delivery does not shift the rest)
-    pairs = list(zip(sorted(a, key=lambda m: (m.topic, m.log_time)),
-                     sorted(b, key=lambda m: (m.topic, m.log_time))))
+    pairs = list(
+        zip(
+            sorted(a, key=lambda m: (m.topic, m.log_time)),
+            sorted(b, key=lambda m: (m.topic, m.log_time)),
+        )
+    )
     shift = sorted(y.log_time - x.log_time for x, y in pairs)[len(pairs) // 2]
     worst = max(abs(y.log_time - x.log_time - shift) for x, y in pairs)
     assert worst <= 20_000_000, worst
@@ -209,8 +243,15 @@ def test_round_trip_record_replay_rerecord(ros_context: Any, tmp_path: Path) -> 
 def test_replay_clock_remap_start_rate(ros_context: Any, tmp_path: Path, clock: bool) -> None:
     from wave_bringup.bag.samples import cdr
     from wave_bringup.bag.writer import BagWriter
-    samples = contract_samples(10, seed=5, topics={'/clock': 'rosgraph_msgs/msg/Clock',
-                                                   '/deck/pose_true': 'geometry_msgs/msg/PoseStamped'})
+
+    samples = contract_samples(
+        10,
+        seed=5,
+        topics={
+            '/clock': 'rosgraph_msgs/msg/Clock',
+            '/deck/pose_true': 'geometry_msgs/msg/PoseStamped',
+        },
+    )
     with BagWriter(tmp_path / 'src') as w:
         w.add_topic('/clock', 'rosgraph_msgs/msg/Clock')
         w.add_topic('/deck/pose_true', 'geometry_msgs/msg/PoseStamped')
@@ -220,24 +261,36 @@ def test_replay_clock_remap_start_rate(ros_context: Any, tmp_path: Path, clock: 
     node = Node('replayer', context=ros_context)
     with SpinThread(ros_context, rec):
         t0 = time.perf_counter()
-        stats = replay_bag(node, str(tmp_path / 'src'), clock=clock, rate=4.0, start_s=0.2,
-                           remap={'/deck/pose_true': '/pose'}, wait_for_subscribers_s=10.0,
-                           ready=lambda: ready(rec, ['/clock', '/pose']))
+        stats = replay_bag(
+            node,
+            str(tmp_path / 'src'),
+            clock=clock,
+            rate=4.0,
+            start_s=0.2,
+            remap={'/deck/pose_true': '/pose'},
+            wait_for_subscribers_s=10.0,
+            ready=lambda: ready(rec, ['/clock', '/pose']),
+        )
         wall = time.perf_counter() - t0
         n_pose = 8  # ticks 2..9 (start 0.2 s in)
         assert stats.counts['/deck/pose_true'] == n_pose
-        assert wait_for(lambda: rec.message_counts.get('/pose', 0) == n_pose, 3.0), rec.message_counts
+        assert wait_for(lambda: rec.message_counts.get('/pose', 0) == n_pose, 3.0), (
+            rec.message_counts
+        )
         assert wait_for(lambda: rec.message_counts.get('/clock', 0) == n_pose, 10.0)
     rec.close()
-    assert 0.9 * 0.7 / 4.0 <= wall < 5.0   # 0.7 s of bag at rate 4 (+ discovery)
+    assert 0.9 * 0.7 / 4.0 <= wall < 5.0  # 0.7 s of bag at rate 4 (+ discovery)
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
-    values = [deserialize_message(m.data, Clock).clock for m in
-              read_messages(tmp_path / 'out', topics=['/clock'])]
+
+    values = [
+        deserialize_message(m.data, Clock).clock
+        for m in read_messages(tmp_path / 'out', topics=['/clock'])
+    ]
     ns = [v.sec * 10**9 + v.nanosec for v in values]
-    if clock:   # the message times of the bag (not its recorded /clock)
+    if clock:  # the message times of the bag (not its recorded /clock)
         assert ns == [5_000_000_000 + k * 100_000_000 + 1000 for k in range(2, 10)]
-    else:       # the recorded /clock, replayed as a topic
+    else:  # the recorded /clock, replayed as a topic
         assert ns == [k * 20_000_000 for k in range(2, 10)]
 
 
@@ -248,18 +301,25 @@ def test_log_time_is_sim_time(ros_context: Any, tmp_path: Path) -> None:
 
     from wavecomp_common.contract import CLOCK_QOS
     from wavecomp_common.time_utils import ns_to_stamp
+
     node = Node('sim', context=ros_context)
     clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
     pose_pub = node.create_publisher(PoseStamped, 'deck/pose_true', DATA_QOS)
-    rec = make_recorder(ros_context, tmp_path / 'bag', topics=['/clock', '/deck/pose_true'],
-                        use_sim_time=True)
+    rec = make_recorder(
+        ros_context, tmp_path / 'bag', topics=['/clock', '/deck/pose_true'], use_sim_time=True
+    )
     ticks = [1_000_000_000 + k * 20_000_000 for k in range(10)]
     with SpinThread(ros_context, rec):
-        assert wait_for(lambda: ready(rec, ['/clock', '/deck/pose_true'])
-                        and clock_pub.get_subscription_count() >= 2, 10.0)  # + the time source
-        pose_pub.publish(PoseStamped())                       # before any /clock
+        assert wait_for(
+            lambda: (
+                ready(rec, ['/clock', '/deck/pose_true'])
+                and clock_pub.get_subscription_count() >= 2
+            ),
+            10.0,
+        )  # + the time source
+        pose_pub.publish(PoseStamped())  # before any /clock
         assert wait_for(lambda: rec.message_counts.get('/deck/pose_true') == 1, 10.0)
-        for k, t in enumerate(ticks):   # lockstep: the next tick after the last is recorded
+        for k, t in enumerate(ticks):  # lockstep: the next tick after the last is recorded
             clock_pub.publish(Clock(clock=ns_to_stamp(t)))
             assert wait_for(lambda t=t: rec.get_clock().now().nanoseconds == t, 10.0)
             msg = PoseStamped()

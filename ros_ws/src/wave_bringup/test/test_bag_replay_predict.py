@@ -4,6 +4,7 @@ Stand-in predictor nodes (same topic interface as wave_predictor's) make the exp
 known in closed form: ``hold`` repeats the newest input (persistence: for y = A sin(wt) the
 NRMSE at horizon h is ~2|sin(wh/2)|), ``seer`` reads the recorded truth ahead (NRMSE 0).
 """
+
 from __future__ import annotations
 
 import hashlib
@@ -19,22 +20,27 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from wave_bringup.bag.errors import BagError
-from wave_bringup.bag.replay_predict import (league_table, replay_predict, replay_predict_main,
-                                             results_json)
+from wave_bringup.bag.replay_predict import (
+    league_table,
+    replay_predict,
+    replay_predict_main,
+    results_json,
+)
 from wave_bringup.bag.writer import BagWriter
 from wavecomp_common.contract import DATA_QOS
 from wavecomp_common.pose import quat_from_rpy
 from wavecomp_common.time_utils import ns_to_stamp
 
 RATE_HZ, DURATION_S, FREQ_HZ, PATH_DT_S, N_PATH = 20.0, 10.0, 0.5, 0.05, 61
-AMP = np.array([1.5, 0.05, 0.03])          # heave [m], roll, pitch [rad]
+AMP = np.array([1.5, 0.05, 0.03])  # heave [m], roll, pitch [rad]
 
 
 def motion(t: np.ndarray) -> np.ndarray:
     """(n, 3) heave, roll, pitch of the synthetic deck."""
     w = 2 * math.pi * FREQ_HZ
-    return np.column_stack([AMP[0] * np.sin(w * t), AMP[1] * np.sin(w * t + 0.3),
-                            AMP[2] * np.cos(w * t)])
+    return np.column_stack(
+        [AMP[0] * np.sin(w * t), AMP[1] * np.sin(w * t + 0.3), AMP[2] * np.cos(w * t)]
+    )
 
 
 def pose_at(t_ns: int, hrp: np.ndarray) -> PoseStamped:
@@ -83,8 +89,11 @@ class StandIn(Node):
         out.header = msg.header
         for i in range(N_PATH):
             ns = t0 + int(round(i * PATH_DT_S * 1e9))
-            out.poses.append(pose_at(ns, motion(np.array([ns / 1e9]))[0]) if self.kind == 'seer'
-                             else _restamp(msg, ns))
+            out.poses.append(
+                pose_at(ns, motion(np.array([ns / 1e9]))[0])
+                if self.kind == 'seer'
+                else _restamp(msg, ns)
+            )
         self.pub.publish(out)
 
 
@@ -96,25 +105,30 @@ def _restamp(msg: PoseStamped, ns: int) -> PoseStamped:
     return p
 
 
-FACTORIES = {k: (lambda ctx, overrides, k=k: StandIn(k, context=ctx, parameter_overrides=overrides))
-             for k in ('hold', 'seer')}
+FACTORIES = {
+    k: (lambda ctx, overrides, k=k: StandIn(k, context=ctx, parameter_overrides=overrides))
+    for k in ('hold', 'seer')
+}
 
 
 def test_league_table_scores_and_identical_input(run_bag: Path) -> None:
     horizons = (0.25, 0.5, 1.0)
-    results = replay_predict(run_bag, ['hold', 'seer'], horizons, factories=FACTORIES,
-                             warmup_fraction=0.2)
+    results = replay_predict(
+        run_bag, ['hold', 'seer'], horizons, factories=FACTORIES, warmup_fraction=0.2
+    )
     n_in = int(DURATION_S * RATE_HZ)
     from wave_bringup.bag.reader import read_messages
-    expected_sha = hashlib.sha256(b''.join(
-        m.data for m in read_messages(run_bag, topics=['/deck/pose_filtered']))).hexdigest()
+
+    expected_sha = hashlib.sha256(
+        b''.join(m.data for m in read_messages(run_bag, topics=['/deck/pose_filtered']))
+    ).hexdigest()
     by = {r.predictor: r for r in results}
     for r in results:
         assert not r.error and r.inputs == r.answers == n_in and r.misses == 0
-        assert r.input_sha256 == expected_sha           # byte-identical input for each
+        assert r.input_sha256 == expected_sha  # byte-identical input for each
     assert all(v < 1e-3 for d in by['seer'].nrmse.values() for v in d)
     # persistence on a sinusoid: NRMSE(h) computed on the same grid, ~ 2|sin(pi f h)|
-    t = np.arange(n_in)[int(0.2 * n_in):] / RATE_HZ
+    t = np.arange(n_in)[int(0.2 * n_in) :] / RATE_HZ
     for j, h in enumerate(horizons):
         ok = t + h <= DURATION_S + 3.99
         y, y_h = motion(t[ok]), motion(t[ok] + h)
@@ -122,10 +136,11 @@ def test_league_table_scores_and_identical_input(run_bag: Path) -> None:
             ref = np.sqrt(np.mean((y[:, d] - y_h[:, d]) ** 2)) / np.std(y_h[:, d])
             assert by['hold'].nrmse[dof][j] == pytest.approx(ref, rel=1e-6, abs=1e-6)
         assert by['hold'].nrmse['heave'][j] == pytest.approx(
-            2 * abs(math.sin(math.pi * FREQ_HZ * h)), rel=0.1)
+            2 * abs(math.sin(math.pi * FREQ_HZ * h)), rel=0.1
+        )
     text = league_table(results, 'title')
     assert 'NRMSE heave' in text and 'hold' in text and expected_sha in text
-    assert text.index('seer') < text.index('hold')       # ranked best first
+    assert text.index('seer') < text.index('hold')  # ranked best first
     js = results_json(results)
     assert js['hold']['input_sha256'] == expected_sha and len(js['seer']['nrmse']['roll']) == 3
 
@@ -142,7 +157,7 @@ def test_errors(run_bag: Path, tmp_path: Path) -> None:
         replay_predict(empty, ['hold'], factories=FACTORIES)
     assert replay_predict_main([str(empty), '--predictors', 'hold']) == 1
     with pytest.raises(SystemExit):
-        replay_predict_main([str(run_bag)])                  # --predictors is required
+        replay_predict_main([str(run_bag)])  # --predictors is required
 
 
 def test_path_parser_matches_rclpy() -> None:
@@ -150,6 +165,7 @@ def test_path_parser_matches_rclpy() -> None:
 
     from wave_bringup.bag.replay_predict import path_arrays, path_stamp_ns
     from wave_bringup.bag.samples import Sample, cdr, sample_message
+
     for frame, n in (('world', 61), ('', 3), ('a_longer_frame_name', 0)):
         msg = sample_message('nav_msgs/msg/Path', np.random.default_rng(n), 123_456_789_012, n)
         msg.header.frame_id = frame
@@ -159,22 +175,35 @@ def test_path_parser_matches_rclpy() -> None:
             back = deserialize_message(data, PathMsg)
             st, pos, quat = path_arrays(data)
             assert path_stamp_ns(data) == 123_456_789_012
-            assert st.tolist() == [p.header.stamp.sec * 10**9 + p.header.stamp.nanosec
-                                   for p in back.poses]
-            assert pos.tolist() == [[p.pose.position.x, p.pose.position.y, p.pose.position.z]
-                                    for p in back.poses]
-            assert quat.tolist() == [[p.pose.orientation.x, p.pose.orientation.y,
-                                      p.pose.orientation.z, p.pose.orientation.w]
-                                     for p in back.poses]
+            assert st.tolist() == [
+                p.header.stamp.sec * 10**9 + p.header.stamp.nanosec for p in back.poses
+            ]
+            assert pos.tolist() == [
+                [p.pose.position.x, p.pose.position.y, p.pose.position.z] for p in back.poses
+            ]
+            assert quat.tolist() == [
+                [
+                    p.pose.orientation.x,
+                    p.pose.orientation.y,
+                    p.pose.orientation.z,
+                    p.pose.orientation.w,
+                ]
+                for p in back.poses
+            ]
 
 
 def test_real_persistence_node_scores_like_hold(run_bag: Path) -> None:
     """wave_predictor's persistence node (in-process) on the same input = the stand-in hold."""
     pytest.importorskip('wave_predictor.nodes')
     horizons = (0.25, 0.5, 1.0)
-    real, hold = replay_predict(run_bag, ['persistence', 'hold'], horizons, warmup_fraction=0.2,
-                                factories={'hold': FACTORIES['hold']},
-                                params={'horizon_s': 1.0, 'path_dt_s': 0.05, 'fusion_alpha': 1.0})
+    real, hold = replay_predict(
+        run_bag,
+        ['persistence', 'hold'],
+        horizons,
+        warmup_fraction=0.2,
+        factories={'hold': FACTORIES['hold']},
+        params={'horizon_s': 1.0, 'path_dt_s': 0.05, 'fusion_alpha': 1.0},
+    )
     assert not real.error and real.answers == real.inputs == int(DURATION_S * RATE_HZ)
     assert real.input_sha256 == hold.input_sha256
     for dof in ('heave', 'roll', 'pitch'):

@@ -1,4 +1,5 @@
 """BagWriter / reader / recover without a ROS graph, checked with rosbags and the mcap reader."""
+
 from __future__ import annotations
 
 import os
@@ -9,25 +10,45 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from mcap.records import Chunk
+from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader as Rosbag2Reader
 
 from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.msgdefs import message_definition, type_hash
-from wave_bringup.bag.qos import (adapt_offer, adapt_request, dump_qos, parse_qos, qos_from_dict,
-                                  qos_to_dict)
-from wave_bringup.bag.reader import (bag_info, format_info, needs_recovery, read_messages, recover,
-                                     recover_bag)
+from wave_bringup.bag.qos import (
+    adapt_offer,
+    adapt_request,
+    dump_qos,
+    parse_qos,
+    qos_from_dict,
+    qos_to_dict,
+)
+from wave_bringup.bag.reader import (
+    bag_info,
+    format_info,
+    needs_recovery,
+    read_messages,
+    recover,
+    recover_bag,
+)
 from wave_bringup.bag.samples import CONTRACT_TOPICS, cdr, contract_samples, plain
 from wave_bringup.bag.writer import BagWriter
 
 INF = {'sec': 9223372036, 'nsec': 854775807}
 #: what discovery reports for a reliable volatile publisher (Jazzy, Fast DDS)
-OFFERED = {'history': 'unknown', 'depth': 0, 'reliability': 'reliable', 'durability': 'volatile',
-           'deadline': INF, 'lifespan': INF, 'liveliness': 'automatic',
-           'liveliness_lease_duration': INF, 'avoid_ros_namespace_conventions': False}
+OFFERED = {
+    'history': 'unknown',
+    'depth': 0,
+    'reliability': 'reliable',
+    'durability': 'volatile',
+    'deadline': INF,
+    'lifespan': INF,
+    'liveliness': 'automatic',
+    'liveliness_lease_duration': INF,
+    'avoid_ros_namespace_conventions': False,
+}
 CUSTOM = {'config_hash': 'c0ffee', 'predictor': 'fft_kalman', 'seed': '7'}
 
 
@@ -37,8 +58,7 @@ def write_bag(directory: Path, ticks: int = 20, **kwargs: object) -> list:
         for topic, type_name in CONTRACT_TOPICS.items():
             w.add_topic(topic, type_name, [OFFERED], type_hash(type_name))
         for i, s in enumerate(samples):
-            w.write(s.topic, cdr(s), 1_000_000_000 + i * 1_000_000,
-                    5_000_000_000 + i)
+            w.write(s.topic, cdr(s), 1_000_000_000 + i * 1_000_000, 5_000_000_000 + i)
     return samples
 
 
@@ -46,9 +66,13 @@ def test_rosbags_reads_every_message(tmp_path: Path) -> None:
     samples = write_bag(tmp_path / 'run1')
     with AnyReader([tmp_path / 'run1']) as reader:
         assert {c.topic: c.msgtype for c in reader.connections} == CONTRACT_TOPICS
-        assert {c.topic: c.msgcount for c in reader.connections} == dict.fromkeys(CONTRACT_TOPICS, 20)
-        got = [(c.topic, plain(reader.deserialize(raw, c.msgtype)), t)
-               for c, t, raw in reader.messages()]
+        assert {c.topic: c.msgcount for c in reader.connections} == dict.fromkeys(
+            CONTRACT_TOPICS, 20
+        )
+        got = [
+            (c.topic, plain(reader.deserialize(raw, c.msgtype)), t)
+            for c, t, raw in reader.messages()
+        ]
     assert [(s.topic, plain(s.msg)) for s in samples] == [(t, v) for t, v, _ in got]
     assert [t for *_, t in got] == [1_000_000_000 + i * 1_000_000 for i in range(len(samples))]
 
@@ -57,10 +81,20 @@ def test_metadata_yaml_is_complete_v9(tmp_path: Path) -> None:
     write_bag(tmp_path / 'run1')
     meta = yaml.safe_load((tmp_path / 'run1' / 'metadata.yaml').read_text())
     info = meta['rosbag2_bagfile_information']
-    assert list(info) == ['version', 'storage_identifier', 'duration', 'starting_time',
-                          'message_count', 'topics_with_message_count', 'compression_format',
-                          'compression_mode', 'relative_file_paths', 'files', 'custom_data',
-                          'ros_distro']
+    assert list(info) == [
+        'version',
+        'storage_identifier',
+        'duration',
+        'starting_time',
+        'message_count',
+        'topics_with_message_count',
+        'compression_format',
+        'compression_mode',
+        'relative_file_paths',
+        'files',
+        'custom_data',
+        'ros_distro',
+    ]
     n = 20 * len(CONTRACT_TOPICS)
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
     assert info['message_count'] == n
@@ -68,18 +102,27 @@ def test_metadata_yaml_is_complete_v9(tmp_path: Path) -> None:
     assert info['duration'] == {'nanoseconds': (n - 1) * 1_000_000}
     assert info['compression_format'] == '' and info['compression_mode'] == ''
     assert info['relative_file_paths'] == ['run1_0.mcap']
-    assert info['files'] == [{'path': 'run1_0.mcap',
-                              'starting_time': {'nanoseconds_since_epoch': 1_000_000_000},
-                              'duration': {'nanoseconds': (n - 1) * 1_000_000},
-                              'message_count': n}]
+    assert info['files'] == [
+        {
+            'path': 'run1_0.mcap',
+            'starting_time': {'nanoseconds_since_epoch': 1_000_000_000},
+            'duration': {'nanoseconds': (n - 1) * 1_000_000},
+            'message_count': n,
+        }
+    ]
     assert info['custom_data'] == CUSTOM and info['ros_distro'] == 'jazzy'
     assert sum(t['message_count'] for t in info['topics_with_message_count']) == n
     for t in info['topics_with_message_count']:
         md = t['topic_metadata']
-        assert list(md) == ['name', 'type', 'serialization_format', 'offered_qos_profiles',
-                            'type_description_hash']
+        assert list(md) == [
+            'name',
+            'type',
+            'serialization_format',
+            'offered_qos_profiles',
+            'type_description_hash',
+        ]
         assert md['type'] == CONTRACT_TOPICS[md['name']] and md['serialization_format'] == 'cdr'
-        assert md['offered_qos_profiles'] == [OFFERED]      # v9: a YAML list, string enums
+        assert md['offered_qos_profiles'] == [OFFERED]  # v9: a YAML list, string enums
         assert md['type_description_hash'] == type_hash(md['type'])
     # the rosbag2 reader of rosbags accepts it
     with Rosbag2Reader(tmp_path / 'run1') as r:
@@ -103,7 +146,9 @@ def test_mcap_layout_is_rosbag2_storage_mcap(tmp_path: Path) -> None:
             assert ch.message_encoding == 'cdr'
             assert set(ch.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
             assert parse_qos(ch.metadata['offered_qos_profiles']) == [OFFERED]
-            assert ch.metadata['offered_qos_profiles'].startswith('- history: unknown\n  depth: 0\n')
+            assert ch.metadata['offered_qos_profiles'].startswith(
+                '- history: unknown\n  depth: 0\n'
+            )
             assert ch.metadata['topic_type_hash'] == type_hash(schema.name)
         records = {m.name: m.metadata for m in reader.iter_metadata()}
     serialized = yaml.safe_load(records['rosbag2']['serialized_metadata'])
@@ -152,7 +197,7 @@ def _records_until_error(path: Path) -> list:
 def test_writer_errors(tmp_path: Path) -> None:
     with BagWriter(tmp_path / 'b') as w:
         w.add_topic('/p', 'geometry_msgs/msg/PoseStamped')
-        w.add_topic('/p', 'geometry_msgs/msg/PoseStamped')   # idempotent
+        w.add_topic('/p', 'geometry_msgs/msg/PoseStamped')  # idempotent
         with pytest.raises(BagError, match='already has type'):
             w.add_topic('/p', 'nav_msgs/msg/Path')
         with pytest.raises(BagError, match='unknown topic'):
@@ -199,7 +244,9 @@ def test_bag_info_and_read_messages(tmp_path: Path) -> None:
 
 def test_qos_conversions() -> None:
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
     from wavecomp_common.contract import DATA_QOS
+
     d = qos_to_dict(DATA_QOS)
     assert d['history'] == 'keep_last' and d['depth'] == 100 and d['reliability'] == 'reliable'
     assert parse_qos(dump_qos([d])) == [d] == parse_qos([d])
@@ -214,8 +261,10 @@ def test_qos_conversions() -> None:
     latched = dict(OFFERED, durability='transient_local')
     assert adapt_request([latched]).durability == DurabilityPolicy.TRANSIENT_LOCAL
     assert adapt_request([latched, OFFERED]).durability == DurabilityPolicy.VOLATILE
-    assert adapt_request([OFFERED, dict(OFFERED, reliability='best_effort')]).reliability == \
-        ReliabilityPolicy.BEST_EFFORT
+    assert (
+        adapt_request([OFFERED, dict(OFFERED, reliability='best_effort')]).reliability
+        == ReliabilityPolicy.BEST_EFFORT
+    )
     with pytest.raises(BagError):
         parse_qos('- {history: keep_last}')
 
@@ -227,12 +276,14 @@ def _complete_chunk_messages(data: bytes, cut: int) -> int:
     for r in with_open:
         if isinstance(r, Chunk):
             from mcap.stream_reader import breakup_chunk
+
             n += sum(type(x).__name__ == 'Message' for x in breakup_chunk(r))
     return n
 
 
 def _records_from_bytes(data: bytes) -> list:
     import io
+
     out = []
     try:
         for r in StreamReader(io.BytesIO(data), emit_chunks=True, validate_crcs=True).records:
@@ -265,9 +316,10 @@ def test_recover_truncated_file(tmp_path: Path, fraction: float) -> None:
     assert got == [cdr(s) for s in samples[:expected]]
     info = bag_info(bag)
     assert info.custom_data == dict(CUSTOM, recovered='true')
-    assert {t.name: t.offered_qos_profiles for t in info.topics} == \
-        dict.fromkeys(info.counts, (OFFERED,))
-    assert recover(bag) == bag and not needs_recovery(bag)   # complete now: nothing to do
+    assert {t.name: t.offered_qos_profiles for t in info.topics} == dict.fromkeys(
+        info.counts, (OFFERED,)
+    )
+    assert recover(bag) == bag and not needs_recovery(bag)  # complete now: nothing to do
 
 
 def test_recover_to_output_and_complete_input(tmp_path: Path) -> None:

@@ -4,6 +4,7 @@ The fast tests run the matrix machinery (threads, scoring from the bag, reports,
 runner that synthesises each run's directory like test_report.make_run (a real MCAP bag); the
 slow test runs 2 predictors × 1 sea state × 2 seeds through the real multi-process graph.
 """
+
 from __future__ import annotations
 
 import csv
@@ -17,11 +18,25 @@ from typing import Any
 import numpy as np
 import pytest
 
-from wave_bringup.compare import (COLUMNS, CompareError, RunRecord, RunSpec, matrix, parse_predictors,
-                                  parse_sea_states, parse_seeds, run_matrix, summarise, write_tables, _pm)
+from wave_bringup.compare import (
+    COLUMNS,
+    CompareError,
+    RunRecord,
+    RunSpec,
+    _pm,
+    matrix,
+    parse_predictors,
+    parse_sea_states,
+    parse_seeds,
+    run_matrix,
+    summarise,
+    write_tables,
+)
 from wave_bringup.landing import LandingLimits
 
-_spec = importlib.util.spec_from_file_location('wavecomp_test_report', Path(__file__).with_name('test_report.py'))
+_spec = importlib.util.spec_from_file_location(
+    'wavecomp_test_report', Path(__file__).with_name('test_report.py')
+)
 test_report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(test_report)
 
@@ -44,20 +59,33 @@ def test_parse_matrix_arguments() -> None:
 
 
 def _rec(pred: str, sea: str, seed: int, status: str = 'ok', **values: float) -> RunRecord:
-    return RunRecord(pred, sea, seed, f'{pred}_{sea}_s{seed}', f'/x/{pred}_{sea}_s{seed}', status,
-                     '' if status == 'ok' else 'node hinf_filter died with exit code -9', dict(values))
+    return RunRecord(
+        pred,
+        sea,
+        seed,
+        f'{pred}_{sea}_s{seed}',
+        f'/x/{pred}_{sea}_s{seed}',
+        status,
+        '' if status == 'ok' else 'node hinf_filter died with exit code -9',
+        dict(values),
+    )
 
 
 def test_cells_are_mean_and_sample_std_of_the_runs_that_ran() -> None:
-    recs = [_rec('ar', 'b4', 1, heave_reduction_pct=80.0), _rec('ar', 'b4', 2, heave_reduction_pct=90.0),
-            _rec('ar', 'b4', 3, 'failed'), _rec('oracle', 'b4', 1, heave_reduction_pct=95.0),
-            _rec('oracle', 'b4', 2, 'failed'), _rec('persistence', 'b4', 1, 'failed')]
+    recs = [
+        _rec('ar', 'b4', 1, heave_reduction_pct=80.0),
+        _rec('ar', 'b4', 2, heave_reduction_pct=90.0),
+        _rec('ar', 'b4', 3, 'failed'),
+        _rec('oracle', 'b4', 1, heave_reduction_pct=95.0),
+        _rec('oracle', 'b4', 2, 'failed'),
+        _rec('persistence', 'b4', 1, 'failed'),
+    ]
     cells = summarise(recs, ['ar', 'oracle', 'persistence'], ['b4'])
     by = {c.predictor: c for c in cells}
     assert (by['ar'].n_ok, by['ar'].n) == (2, 3)
     assert by['ar'].mean['heave_reduction_pct'] == 85.0
-    assert by['ar'].std['heave_reduction_pct'] == pytest.approx(math.sqrt(50.0))     # ddof = 1
-    assert math.isnan(by['oracle'].std['heave_reduction_pct'])                       # one run: no std
+    assert by['ar'].std['heave_reduction_pct'] == pytest.approx(math.sqrt(50.0))  # ddof = 1
+    assert math.isnan(by['oracle'].std['heave_reduction_pct'])  # one run: no std
     assert (by['persistence'].n_ok, by['persistence'].n) == (0, 1)
     assert math.isnan(by['persistence'].mean['heave_reduction_pct'])
     assert _pm(85.0, math.sqrt(50.0)) == '85.0 ± 7.1' and _pm(0.05123, 0.0031) == '0.0512 ± 0.0031'
@@ -65,51 +93,101 @@ def test_cells_are_mean_and_sample_std_of_the_runs_that_ran() -> None:
 
 
 @pytest.fixture(scope='module')
-def synthetic_matrix(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[RunRecord], list[Any]]:
+def synthetic_matrix(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> tuple[Path, list[RunRecord], list[Any]]:
     """2 predictors × 1 sea state × 2 seeds through run_matrix (2 jobs), plus a failed and a crashing run."""
     from wave_bringup.config import build_config
 
     out = tmp_path_factory.mktemp('compare')
 
     def make_cfg(spec: RunSpec) -> Any:
-        return build_config({'run': {'predictor': spec.predictor, 'seed': spec.seed, 'duration_s': 8.0,
-                                     'warmup_s': 2.0}, 'sea': {'preset': spec.sea_state}})
+        return build_config(
+            {
+                'run': {
+                    'predictor': spec.predictor,
+                    'seed': spec.seed,
+                    'duration_s': 8.0,
+                    'warmup_s': 2.0,
+                },
+                'sea': {'preset': spec.sea_state},
+            }
+        )
 
-    def runner(cfg: Any, runs_dir: Path, run_id: str, progress: bool, quiet: bool) -> dict[str, Any]:
+    def runner(
+        cfg: Any, runs_dir: Path, run_id: str, progress: bool, quiet: bool
+    ) -> dict[str, Any]:
         if cfg.run.predictor == 'ar' and cfg.run.seed == 2:
-            return {'exit_code': 1, 'fault': 'node hinf_filter died with exit code -9\nlast log lines ...'}
+            return {
+                'exit_code': 1,
+                'fault': 'node hinf_filter died with exit code -9\nlast log lines ...',
+            }
         if cfg.run.predictor == 'ar' and cfg.run.seed == 3:
             raise RuntimeError('graph not up after 60 s: missing node wave_sim')
-        run_dir = test_report.make_run(runs_dir / run_id, duration_s=cfg.run.duration_s, warmup_s=cfg.run.warmup_s,
-                                       seed=cfg.run.seed, predictor=cfg.run.predictor, sea=cfg.sea.preset)
+        run_dir = test_report.make_run(
+            runs_dir / run_id,
+            duration_s=cfg.run.duration_s,
+            warmup_s=cfg.run.warmup_s,
+            seed=cfg.run.seed,
+            predictor=cfg.run.predictor,
+            sea=cfg.sea.preset,
+        )
         return json.loads((run_dir / 'metrics.json').read_text())
 
     specs = matrix(['oracle', 'ar'], ['beaufort_5'], [1, 2, 3])
-    records = run_matrix(specs, make_cfg, out, jobs=2, limits=LandingLimits(), report=True, frames=False,
-                         progress=False, runner=runner)
+    records = run_matrix(
+        specs,
+        make_cfg,
+        out,
+        jobs=2,
+        limits=LandingLimits(),
+        report=True,
+        frames=False,
+        progress=False,
+        runner=runner,
+    )
     cells = summarise(records, ['oracle', 'ar'], ['beaufort_5'])
-    meta = {'created': 'test', 'predictors': ['oracle', 'ar'], 'sea_states': ['beaufort_5'], 'seeds': [1, 2, 3],
-            'duration_s': 8.0, 'warmup_s': 2.0, 'landing_limits': asdict(LandingLimits())}
+    meta = {
+        'created': 'test',
+        'predictors': ['oracle', 'ar'],
+        'sea_states': ['beaufort_5'],
+        'seeds': [1, 2, 3],
+        'duration_s': 8.0,
+        'warmup_s': 2.0,
+        'landing_limits': asdict(LandingLimits()),
+    }
     write_tables(cells, records, out, meta)
     return out, records, cells
 
 
-def test_table_has_every_cell_and_keeps_failed_runs(synthetic_matrix: tuple[Path, list[RunRecord], list[Any]]) -> None:
+def test_table_has_every_cell_and_keeps_failed_runs(
+    synthetic_matrix: tuple[Path, list[RunRecord], list[Any]],
+) -> None:
     out, records, cells = synthetic_matrix
     status = {r.run_id: r.status for r in records}
-    assert status == {'oracle_beaufort_5_s1': 'ok', 'ar_beaufort_5_s1': 'ok', 'oracle_beaufort_5_s2': 'ok',
-                      'ar_beaufort_5_s2': 'failed', 'oracle_beaufort_5_s3': 'ok', 'ar_beaufort_5_s3': 'failed'}
+    assert status == {
+        'oracle_beaufort_5_s1': 'ok',
+        'ar_beaufort_5_s1': 'ok',
+        'oracle_beaufort_5_s2': 'ok',
+        'ar_beaufort_5_s2': 'failed',
+        'oracle_beaufort_5_s3': 'ok',
+        'ar_beaufort_5_s3': 'failed',
+    }
     faults = {r.run_id: r.fault for r in records if r.status != 'ok'}
     assert faults['ar_beaufort_5_s2'] == 'node hinf_filter died with exit code -9'
-    assert faults['ar_beaufort_5_s3'] == 'RuntimeError: graph not up after 60 s: missing node wave_sim'
+    assert (
+        faults['ar_beaufort_5_s3'] == 'RuntimeError: graph not up after 60 s: missing node wave_sim'
+    )
 
     with (out / 'compare.csv').open() as fh:
         rows = list(csv.DictReader(fh))
     assert [(r['predictor'], r['sea_state'], r['n_ok'], r['n_runs']) for r in rows] == [
-        ('oracle', 'beaufort_5', '3', '3'), ('ar', 'beaufort_5', '1', '3')]
+        ('oracle', 'beaufort_5', '3', '3'),
+        ('ar', 'beaufort_5', '1', '3'),
+    ]
     keys = [k for k, _h, _g in COLUMNS]
     ok = [r for r in records if r.predictor == 'oracle']
-    for k in keys:   # every value of every successful run is finite, the cell is their mean ± std
+    for k in keys:  # every value of every successful run is finite, the cell is their mean ± std
         vals = np.array([r.values[k] for r in ok])
         assert np.all(np.isfinite(vals)), k
         assert float(rows[0][f'{k}_mean']) == pytest.approx(vals.mean(), rel=1e-5, abs=1e-9)
@@ -125,7 +203,7 @@ def test_table_has_every_cell_and_keeps_failed_runs(synthetic_matrix: tuple[Path
     md = (out / 'compare.md').read_text()
     html = (out / 'compare.html').read_text()
     for r in records:
-        if r.status == 'ok':   # each cell links to its runs' reports
+        if r.status == 'ok':  # each cell links to its runs' reports
             link = f'runs/{r.run_id}/report/index.html'
             assert (out / link).exists()
             assert f'({link})' in md and f'href="{link}"' in html
@@ -139,13 +217,20 @@ def test_table_has_every_cell_and_keeps_failed_runs(synthetic_matrix: tuple[Path
     assert len(data['cells']) == 2 and len(data['runs']) == 6
 
 
-def test_resume_reuses_finished_runs(synthetic_matrix: tuple[Path, list[RunRecord], list[Any]]) -> None:
+def test_resume_reuses_finished_runs(
+    synthetic_matrix: tuple[Path, list[RunRecord], list[Any]],
+) -> None:
     from wave_bringup.compare import run_one
     from wave_bringup.config import build_config
+
     out, records, _cells = synthetic_matrix
     spec = RunSpec('oracle', 'beaufort_5', 1)
-    cfg = build_config({'run': {'predictor': 'oracle', 'seed': 1, 'duration_s': 8.0, 'warmup_s': 2.0},
-                        'sea': {'preset': 'beaufort_5'}})
+    cfg = build_config(
+        {
+            'run': {'predictor': 'oracle', 'seed': 1, 'duration_s': 8.0, 'warmup_s': 2.0},
+            'sea': {'preset': 'beaufort_5'},
+        }
+    )
 
     def never(*_a: Any, **_k: Any) -> dict[str, Any]:
         raise AssertionError('a finished run must not run again')
@@ -159,11 +244,21 @@ def test_resume_reuses_finished_runs(synthetic_matrix: tuple[Path, list[RunRecor
 
 def test_compare_cli_help_and_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
     from wave_bringup.cli import main
+
     with pytest.raises(SystemExit) as e:
         main(['compare', '--help'])
     assert e.value.code == 0
     text = capsys.readouterr().out
-    for flag in ('--predictors', '--sea-states', '--seeds', '--jobs', '--duration', '--warmup', '--out', '--config'):
+    for flag in (
+        '--predictors',
+        '--sea-states',
+        '--seeds',
+        '--jobs',
+        '--duration',
+        '--warmup',
+        '--out',
+        '--config',
+    ):
         assert flag in text
     assert main(['compare', '--predictors', 'kalman']) == 2
     assert 'not a predictor' in capsys.readouterr().err
@@ -174,15 +269,37 @@ def test_compare_cli_help_and_bad_arguments(capsys: pytest.CaptureFixture[str]) 
 def test_small_real_matrix(tmp_path: Path) -> None:
     """2 predictors × 1 sea state × 2 seeds, 6 s each, 2 at a time, through the real graph (~40 s)."""
     from wave_bringup.compare import compare_main
+
     out = tmp_path / 'cmp'
-    code = compare_main(['--predictors', 'persistence,fft_kalman', '--sea-states', '4', '--seeds', '1-2',
-                         '--duration', '6', '--warmup', '2', '--jobs', '2', '--out', str(out), '--no-frames',
-                         '--quiet'])
+    code = compare_main(
+        [
+            '--predictors',
+            'persistence,fft_kalman',
+            '--sea-states',
+            '4',
+            '--seeds',
+            '1-2',
+            '--duration',
+            '6',
+            '--warmup',
+            '2',
+            '--jobs',
+            '2',
+            '--out',
+            str(out),
+            '--no-frames',
+            '--quiet',
+        ]
+    )
     runs = list(csv.DictReader((out / 'runs.csv').open())) if (out / 'runs.csv').exists() else []
-    assert code == 0, [(r['run_id'], r['fault']) for r in runs if r['status'] != 'ok'] or f'exit code {code}'
+    assert code == 0, [
+        (r['run_id'], r['fault']) for r in runs if r['status'] != 'ok'
+    ] or f'exit code {code}'
     rows = list(csv.DictReader((out / 'compare.csv').open()))
     assert [(r['predictor'], r['sea_state'], r['n_ok'], r['n_runs']) for r in rows] == [
-        ('persistence', 'beaufort_4', '2', '2'), ('fft_kalman', 'beaufort_4', '2', '2')]
+        ('persistence', 'beaufort_4', '2', '2'),
+        ('fft_kalman', 'beaufort_4', '2', '2'),
+    ]
     for row in rows:
         for k, _h, _g in COLUMNS:
             assert math.isfinite(float(row[f'{k}_mean'])), (row['predictor'], k)

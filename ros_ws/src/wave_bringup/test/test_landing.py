@@ -4,6 +4,7 @@ Tolerances: a threshold crossing between two samples misplaces at most half a ti
 signal with c crossings per period T sampled at Δt has |error| ≤ c·Δt/(2T) in the fraction;
 each test states its bound from that.
 """
+
 from __future__ import annotations
 
 import math
@@ -11,8 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from wave_bringup.landing import (LandingError, LandingLimits, heave_rate, landing_window,
-                                  pose_landing_window, quiescent_mask, time_weights, windows)
+from wave_bringup.landing import (
+    LandingError,
+    LandingLimits,
+    heave_rate,
+    landing_window,
+    pose_landing_window,
+    quiescent_mask,
+    time_weights,
+    windows,
+)
 from wavecomp_common.config import ConfigError, from_mapping
 
 DEG = math.pi / 180.0
@@ -45,10 +54,10 @@ def test_irregular_sampling_gives_the_same_fraction() -> None:
     steps = rng.uniform(0.002, 0.008, 40000)
     t = np.concatenate([[0.0], np.cumsum(steps)])
     periods = math.floor(t[-1] / period)
-    t *= periods * period / t[-1]                            # end on a whole period
+    t *= periods * period / t[-1]  # end on a whole period
     roll = 5.0 * DEG * np.sin(2 * math.pi * t / period)
     w = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t))
-    bound = 4 * periods * (np.diff(t).max() / 2) / t[-1]      # 4 crossings per period
+    bound = 4 * periods * (np.diff(t).max() / 2) / t[-1]  # 4 crossings per period
     assert w.fraction == pytest.approx(1.0 / 3.0, abs=bound)
     assert w.total_s == pytest.approx(t[-1] - t[0])
     assert time_weights(t).sum() == pytest.approx(t[-1])
@@ -56,9 +65,9 @@ def test_irregular_sampling_gives_the_same_fraction() -> None:
 
 def test_small_motion_is_always_inside() -> None:
     t = _grid(5, 4.0, 200)
-    roll = 2.5 * DEG * np.sin(2 * math.pi * t / 4.0)        # amplitude = the limit (inclusive)
+    roll = 2.5 * DEG * np.sin(2 * math.pi * t / 4.0)  # amplitude = the limit (inclusive)
     pitch = 1.0 * DEG * np.cos(2 * math.pi * t / 3.0)
-    z = 0.1 * np.sin(2 * math.pi * t / 4.0)                   # |ż| ≤ 0.16 m/s
+    z = 0.1 * np.sin(2 * math.pi * t / 4.0)  # |ż| ≤ 0.16 m/s
     w = landing_window(t, z, roll, pitch)
     assert w.fraction == 1.0 and w.n_windows == 1
     assert w.longest_s == pytest.approx(20.0) and w.mean_window_s == pytest.approx(20.0)
@@ -85,7 +94,10 @@ def test_heave_velocity_by_central_differences() -> None:
     v = heave_rate(t, z)
     dt = t[1] - t[0]
     # central differences: relative error (ωΔt)²/6 inside, O(ωΔt) at the two end samples
-    assert np.max(np.abs(v[1:-1] - a * omega * np.cos(omega * t[1:-1]))) < a * omega * (omega * dt) ** 2 / 6 * 1.01
+    assert (
+        np.max(np.abs(v[1:-1] - a * omega * np.cos(omega * t[1:-1])))
+        < a * omega * (omega * dt) ** 2 / 6 * 1.01
+    )
     w = landing_window(t, z, np.zeros_like(t), np.zeros_like(t), LandingLimits(heave_rate_mps=1.0))
     assert w.fraction == pytest.approx(2 / math.pi * math.asin(1.0 / (a * omega)), abs=4 / (2 * n))
     assert w.fraction_heave_rate == w.fraction
@@ -100,7 +112,9 @@ def test_roll_and_pitch_in_quadrature() -> None:
     lim = LandingLimits()
     for amp_r, amp_p in ((5.0, 1.5 / 0.9), (3.0, 2.0), (2.6, 1.6), (10.0, 10.0)):
         a, b = lim.roll_deg / amp_r, lim.pitch_deg / amp_p
-        w = landing_window(t, np.zeros_like(t), amp_r * DEG * np.sin(th), amp_p * DEG * np.cos(th), lim)
+        w = landing_window(
+            t, np.zeros_like(t), amp_r * DEG * np.sin(th), amp_p * DEG * np.cos(th), lim
+        )
         expected = 2 / math.pi * max(0.0, math.asin(a) - math.acos(b))
         assert w.fraction == pytest.approx(expected, abs=8 / (2 * n)), (amp_r, amp_p)
         assert w.fraction_roll == pytest.approx(2 / math.pi * math.asin(a), abs=4 / (2 * n))
@@ -114,17 +128,28 @@ def test_minimum_quiescent_duration_on_a_sinusoid() -> None:
     omega = 2 * math.pi / period
     amp = 5.0
     roll = amp * DEG * np.cos(omega * t)
-    d = 2 * math.asin(2.5 / amp) / omega                    # 4/3 s
+    d = 2 * math.asin(2.5 / amp) / omega  # 4/3 s
     frac = 2 / math.pi * math.asin(2.5 / amp)
     tol_t = period / n
     w0 = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t))
     assert w0.n_windows == 2 * periods
-    assert w0.mean_window_s == pytest.approx(d, abs=tol_t) and w0.longest_s == pytest.approx(d, abs=tol_t)
-    shorter = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=d - 0.05))
-    assert shorter.fraction == pytest.approx(frac, abs=4 / (2 * n)) and shorter.n_windows == 2 * periods
-    longer = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=d + 0.05))
+    assert w0.mean_window_s == pytest.approx(d, abs=tol_t) and w0.longest_s == pytest.approx(
+        d, abs=tol_t
+    )
+    shorter = landing_window(
+        t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=d - 0.05)
+    )
+    assert (
+        shorter.fraction == pytest.approx(frac, abs=4 / (2 * n))
+        and shorter.n_windows == 2 * periods
+    )
+    longer = landing_window(
+        t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=d + 0.05)
+    )
     assert longer.fraction == 0.0 and longer.n_windows == 0 and longer.longest_s == 0.0
-    assert longer.fraction_roll == pytest.approx(frac, abs=4 / (2 * n))  # per-limit fractions ignore T
+    assert longer.fraction_roll == pytest.approx(
+        frac, abs=4 / (2 * n)
+    )  # per-limit fractions ignore T
 
 
 def test_minimum_quiescent_duration_keeps_only_long_windows() -> None:
@@ -136,11 +161,15 @@ def test_minimum_quiescent_duration_keeps_only_long_windows() -> None:
     roll = np.where(inside, 0.0, 5.0) * DEG
     all_w = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t))
     assert all_w.fraction == pytest.approx(4 / 6, abs=20 * dt / 60)
-    assert all_w.n_windows == 21                              # 10 periods × 2, plus t = 60 s itself
-    long_w = landing_window(t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=2.0))
+    assert all_w.n_windows == 21  # 10 periods × 2, plus t = 60 s itself
+    long_w = landing_window(
+        t, np.zeros_like(t), roll, np.zeros_like(t), LandingLimits(min_quiescent_s=2.0)
+    )
     assert long_w.fraction == pytest.approx(3 / 6, abs=20 * dt / 60)
     assert long_w.n_windows == 10
-    assert long_w.longest_s == pytest.approx(3.0, abs=dt) and long_w.mean_window_s == pytest.approx(3.0, abs=dt)
+    assert long_w.longest_s == pytest.approx(3.0, abs=dt) and long_w.mean_window_s == pytest.approx(
+        3.0, abs=dt
+    )
 
 
 def test_windows_and_mask_primitives() -> None:
@@ -158,7 +187,7 @@ def test_pose_series_with_warmup_and_pad_offset() -> None:
     t = _grid(4, 5.0, 500)
     pose = np.zeros((t.size, 6))
     pose[:, 2] = 2.2
-    pose[:, 3] = np.where(t < 5.0, 10.0, 0.0) * DEG            # tilted during the first 5 s only
+    pose[:, 3] = np.where(t < 5.0, 10.0, 0.0) * DEG  # tilted during the first 5 s only
     full = pose_landing_window(t, pose)
     late = pose_landing_window(t, pose, t_start=5.0, z_ref=2.2)
     assert full.fraction == pytest.approx(0.75, abs=1 / 500)

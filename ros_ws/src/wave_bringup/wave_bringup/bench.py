@@ -9,6 +9,7 @@ Measures, on the default configuration (Beaufort 4, fft_kalman, 50 Hz control, 2
 
 Prints a table and writes the figures to ``--json`` (default bench.json).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,44 +29,62 @@ def _with_run(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
 
 def bench_multiprocess(cfg: ExperimentConfig, out: Path, record: bool) -> dict[str, Any]:
     from wave_bringup.experiment import run_experiment
+
     c = _with_run(cfg, record=record, report=False)
-    m = run_experiment(c, out, run_id=f'bench_mp_{"rec" if record else "norec"}', progress=False, quiet=True)
+    m = run_experiment(
+        c, out, run_id=f'bench_mp_{"rec" if record else "norec"}', progress=False, quiet=True
+    )
     if m.get('exit_code') != 0:
         msg = f'multi-process bench run failed: {m.get("fault")}'
         raise RuntimeError(msg)
-    return {'wall_time_s': m['wall_time_s'], 'real_time_factor': c.run.duration_s / m['wall_time_s'],
-            'deadline_misses': int((m.get('sim_stats') or {}).get('deadline_misses', 0)),
-            'latency_p50_ms': (m.get('sim_stats') or {}).get('latency_p50_ms'),
-            'process_usage': m.get('process_usage', {})}
+    return {
+        'wall_time_s': m['wall_time_s'],
+        'real_time_factor': c.run.duration_s / m['wall_time_s'],
+        'deadline_misses': int((m.get('sim_stats') or {}).get('deadline_misses', 0)),
+        'latency_p50_ms': (m.get('sim_stats') or {}).get('latency_p50_ms'),
+        'process_usage': m.get('process_usage', {}),
+    }
 
 
 def bench_inprocess(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
     from wave_bringup.graph import InProcessGraph
     from wavecomp_common.domain import lease_domain
+
     c = _with_run(cfg, record=False, report=False)
     with lease_domain() as lease, InProcessGraph(c, lease.domain_id, run_dir=out) as g:
         wall = g.run()
         stats = g.nodes['wave_sim'].stats()
-    return {'wall_time_s': wall, 'real_time_factor': c.run.duration_s / wall,
-            'deadline_misses': int(stats['deadline_misses'])}
+    return {
+        'wall_time_s': wall,
+        'real_time_factor': c.run.duration_s / wall,
+        'deadline_misses': int(stats['deadline_misses']),
+    }
 
 
 def bench_realtime(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
     from wave_bringup.experiment import run_experiment
+
     c = _with_run(cfg, mode='realtime', record=False, report=False)
     m = run_experiment(c, out, run_id='bench_realtime', progress=False, quiet=True)
     st = m.get('sim_stats') or {}
-    return {k: st.get(k) for k in ('latency_p50_ms', 'latency_p99_ms', 'latency_max_ms', 'deadline_misses',
-                                   'ticks')}
+    return {
+        k: st.get(k)
+        for k in ('latency_p50_ms', 'latency_p99_ms', 'latency_max_ms', 'deadline_misses', 'ticks')
+    }
 
 
 def main(args: argparse.Namespace | None = None) -> int:
     if args is None:
         from wave_bringup.cli import build_parser
+
         args = build_parser().parse_args(['bench', *sys.argv[1:]])
     cfg = _with_run(load_config(), duration_s=args.duration, warmup_s=min(20.0, args.duration / 2))
-    res: dict[str, Any] = {'duration_s': args.duration, 'control_rate_hz': cfg.run.control_rate_hz,
-                           'physics_hz': cfg.world.physics_hz, 'predictor': cfg.run.predictor}
+    res: dict[str, Any] = {
+        'duration_s': args.duration,
+        'control_rate_hz': cfg.run.control_rate_hz,
+        'physics_hz': cfg.world.physics_hz,
+        'predictor': cfg.run.predictor,
+    }
     with tempfile.TemporaryDirectory(prefix='wavecomp_bench_') as tmp:
         out = Path(tmp)
         if not args.skip_multiprocess:
@@ -86,23 +105,33 @@ def main(args: argparse.Namespace | None = None) -> int:
 
 
 def format_bench(res: dict[str, Any]) -> str:
-    rows = [f"bench: {res['duration_s']:g} s sim, {res['control_rate_hz']:g} Hz control, "
-            f"{res['physics_hz']:g} Hz physics, predictor {res['predictor']}",
-            f"{'graph':<36}{'wall [s]':>10}{'RTF':>8}{'misses':>8}"]
-    for key, label in (('multiprocess_recorded', 'multi-process lockstep + recorder'),
-                       ('multiprocess_unrecorded', 'multi-process lockstep, no recorder'),
-                       ('inprocess', 'in-process lockstep (1 executor)')):
+    rows = [
+        f"bench: {res['duration_s']:g} s sim, {res['control_rate_hz']:g} Hz control, "
+        f"{res['physics_hz']:g} Hz physics, predictor {res['predictor']}",
+        f"{'graph':<36}{'wall [s]':>10}{'RTF':>8}{'misses':>8}",
+    ]
+    for key, label in (
+        ('multiprocess_recorded', 'multi-process lockstep + recorder'),
+        ('multiprocess_unrecorded', 'multi-process lockstep, no recorder'),
+        ('inprocess', 'in-process lockstep (1 executor)'),
+    ):
         r = res.get(key)
         if r:
-            rows.append(f"{label:<36}{r['wall_time_s']:>10.2f}{r['real_time_factor']:>7.1f}x{r['deadline_misses']:>8d}")
+            rows.append(
+                f"{label:<36}{r['wall_time_s']:>10.2f}{r['real_time_factor']:>7.1f}x{r['deadline_misses']:>8d}"
+            )
     a, b = res.get('multiprocess_recorded'), res.get('multiprocess_unrecorded')
     if a and b:
-        rows.append(f"recorder overhead: {100.0 * (a['wall_time_s'] / b['wall_time_s'] - 1.0):+.1f} % wall time")
+        rows.append(
+            f"recorder overhead: {100.0 * (a['wall_time_s'] / b['wall_time_s'] - 1.0):+.1f} % wall time"
+        )
     rt = res.get('realtime')
     if rt:
-        rows.append(f"realtime latency sensor->command: p50 {rt['latency_p50_ms']:.2f} ms, "
-                    f"p99 {rt['latency_p99_ms']:.2f} ms, max {rt['latency_max_ms']:.2f} ms, "
-                    f"misses {rt['deadline_misses']} of {rt['ticks']} ticks")
+        rows.append(
+            f"realtime latency sensor->command: p50 {rt['latency_p50_ms']:.2f} ms, "
+            f"p99 {rt['latency_p99_ms']:.2f} ms, max {rt['latency_max_ms']:.2f} ms, "
+            f"misses {rt['deadline_misses']} of {rt['ticks']} ticks"
+        )
     if a:
         rows.append(f"{'node':<22}{'CPU [s]':>10}{'peak RSS [MiB]':>16}")
         for role, u in sorted(a['process_usage'].items()):

@@ -11,6 +11,7 @@ Sub-commands::
     wavecomp replay-predict BAG --predictors fft_kalman,ar,persistence
     wavecomp config [--config FILE]       print the resolved configuration
 """
+
 from __future__ import annotations
 
 import argparse
@@ -58,8 +59,13 @@ def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
     """Nested config overrides from the ``run`` flags."""
     o = _parse_set(args.set or [])
     run = o.setdefault('run', {})
-    for flag, key in (('predictor', 'predictor'), ('duration', 'duration_s'), ('seed', 'seed'),
-                      ('mode', 'mode'), ('scenario', 'scenario')):
+    for flag, key in (
+        ('predictor', 'predictor'),
+        ('duration', 'duration_s'),
+        ('seed', 'seed'),
+        ('mode', 'mode'),
+        ('scenario', 'scenario'),
+    ):
         v = getattr(args, flag, None)
         if v is not None:
             run[key] = v
@@ -88,6 +94,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from wave_bringup.config import load_config
     from wave_bringup.experiment import run_experiment
     from wavecomp_common.config import ConfigError
+
     try:
         cfg = load_config(args.config, run_overrides(args))
     except ConfigError as exc:
@@ -97,15 +104,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     for item in args.launch_prefix or []:
         role, sep, command = item.partition('=')
         if not sep or not command.strip():
-            print(f'wavecomp: --launch-prefix {item!r}: expected ROLE=COMMAND, e.g. '
-                  f'wave_sim="ip netns exec host_a"', file=sys.stderr)
+            print(
+                f'wavecomp: --launch-prefix {item!r}: expected ROLE=COMMAND, e.g. '
+                f'wave_sim="ip netns exec host_a"',
+                file=sys.stderr,
+            )
             return 2
         prefix[role.strip()] = shlex.split(command)
     from wave_bringup.orchestrator import OrchestratorError
+
     try:
-        result = run_experiment(cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet,
-                                launch_prefix=prefix)
-    except OrchestratorError as exc:    # refused before anything started (a bad launch prefix)
+        result = run_experiment(
+            cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet, launch_prefix=prefix
+        )
+    except OrchestratorError as exc:  # refused before anything started (a bad launch prefix)
         print(f'wavecomp: {exc}', file=sys.stderr)
         return 2
     return int(result.get('exit_code', 1))
@@ -114,6 +126,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_config(args: argparse.Namespace) -> int:
     from wave_bringup.config import DEFAULTS_HEADER, config_dict, load_config
     from wavecomp_common.config import ConfigError, annotated_yaml
+
     try:
         cfg = load_config(args.config, _parse_set(args.set or []))
     except ConfigError as exc:
@@ -128,58 +141,105 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from wave_bringup.bench import main as bench_main
+
     return bench_main(args)
 
 
 def _delegate(module: str, func: str, argv: list[str]) -> int:
     import importlib
+
     mod = importlib.import_module(module)
     return int(getattr(mod, func)(argv) or 0)
 
 
 DELEGATED = {
-    'predict-eval': ('wave_predictor.eval_cli', 'main', 'score predictors offline on a CSV record or a bag'),
+    'predict-eval': (
+        'wave_predictor.eval_cli',
+        'main',
+        'score predictors offline on a CSV record or a bag',
+    ),
     'bag': ('wave_bringup.bag.cli', 'bag_main', 'bag info / bag recover (after a SIGKILL)'),
-    'replay': ('wave_bringup.bag.replay', 'replay_main', 'publish a recorded bag, like ros2 bag play'),
-    'replay-predict': ('wave_bringup.bag.replay_predict', 'replay_predict_main',
-                       'replay one recording into several predictors and print a league table'),
-    'report': ('wave_bringup.report', 'report_main', 'render the HTML report of a run from its bag'),
-    'compare': ('wave_bringup.compare', 'compare_main', 'run a predictor x sea-state x seed matrix'),
+    'replay': (
+        'wave_bringup.bag.replay',
+        'replay_main',
+        'publish a recorded bag, like ros2 bag play',
+    ),
+    'replay-predict': (
+        'wave_bringup.bag.replay_predict',
+        'replay_predict_main',
+        'replay one recording into several predictors and print a league table',
+    ),
+    'report': (
+        'wave_bringup.report',
+        'report_main',
+        'render the HTML report of a run from its bag',
+    ),
+    'compare': (
+        'wave_bringup.compare',
+        'compare_main',
+        'run a predictor x sea-state x seed matrix',
+    ),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from wave_bringup.config import PREDICTOR_NAMES, RunConfig   # lazy: the config pulls every package
-    p = argparse.ArgumentParser(prog='wavecomp', description=DESCRIPTION,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    from wave_bringup.config import (
+        PREDICTOR_NAMES,
+        RunConfig,
+    )  # lazy: the config pulls every package
+
+    p = argparse.ArgumentParser(
+        prog='wavecomp',
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = p.add_subparsers(dest='command', metavar='COMMAND')
 
-    r = sub.add_parser('run', help='run one closed-loop experiment (one process per node)',
-                       description='Run one closed-loop experiment: every node in its own process on a '
-                       'private ROS domain, recorded to runs/<run_id>/, metrics printed at the end.')
-    r.add_argument('--config', type=Path, help='experiment YAML (overrides wave_bringup/config/default.yaml)')
+    r = sub.add_parser(
+        'run',
+        help='run one closed-loop experiment (one process per node)',
+        description='Run one closed-loop experiment: every node in its own process on a '
+        'private ROS domain, recorded to runs/<run_id>/, metrics printed at the end.',
+    )
+    r.add_argument(
+        '--config', type=Path, help='experiment YAML (overrides wave_bringup/config/default.yaml)'
+    )
     r.add_argument('--sea-state', help="sea preset: 'beaufort_4' (or 4, b4), 'wmo_3', ...")
-    r.add_argument('--predictor', help=' | '.join(PREDICTOR_NAMES) + f' (default {RunConfig().predictor})')
+    r.add_argument(
+        '--predictor', help=' | '.join(PREDICTOR_NAMES) + f' (default {RunConfig().predictor})'
+    )
     r.add_argument('--duration', type=float, help='sim time [s]')
     r.add_argument('--seed', type=int, help='seed of every random generator')
     r.add_argument('--mode', choices=('lockstep', 'realtime'), help='time model')
-    r.add_argument('--scenario', choices=('sea', 'step'), help="'step' = the paper's heave step test (Fig. 10)")
-    r.add_argument('--out', default='runs', help='parent directory of the run directory (default: runs)')
+    r.add_argument(
+        '--scenario', choices=('sea', 'step'), help="'step' = the paper's heave step test (Fig. 10)"
+    )
+    r.add_argument(
+        '--out', default='runs', help='parent directory of the run directory (default: runs)'
+    )
     r.add_argument('--run-id', help='name of the run directory (default: time_predictor_sea_seed)')
-    r.add_argument('--set', action='append', metavar='SECTION.KEY=VALUE', help='override any config key')
+    r.add_argument(
+        '--set', action='append', metavar='SECTION.KEY=VALUE', help='override any config key'
+    )
     r.add_argument('--no-record', action='store_true', help='do not record a bag')
     r.add_argument('--no-report', action='store_true', help='do not render the report')
     r.add_argument('--quiet', action='store_true', help='no progress bar')
-    r.add_argument('--launch-prefix', action='append', metavar='ROLE=COMMAND',
-                   help='run one node under a command that execs it, like ROS launch-prefix; roles: recorder, '
-                        'wave_sim, hinf_filter, predictor, stewart_controller. E.g. wave_sim="ip netns exec '
-                        'host_a" puts the simulator on another (network-namespace) host; see docs/multihost.md')
+    r.add_argument(
+        '--launch-prefix',
+        action='append',
+        metavar='ROLE=COMMAND',
+        help='run one node under a command that execs it, like ROS launch-prefix; roles: recorder, '
+        'wave_sim, hinf_filter, predictor, stewart_controller. E.g. wave_sim="ip netns exec '
+        'host_a" puts the simulator on another (network-namespace) host; see docs/multihost.md',
+    )
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser('config', help='print the resolved configuration (validated)')
     c.add_argument('--config', type=Path)
     c.add_argument('--set', action='append', metavar='SECTION.KEY=VALUE')
-    c.add_argument('--annotated', action='store_true', help='comment every key with its unit and allowed range')
+    c.add_argument(
+        '--annotated', action='store_true', help='comment every key with its unit and allowed range'
+    )
     c.set_defaults(func=cmd_config)
 
     b = sub.add_parser('bench', help='real-time factor of the graph (multi-process and in-process)')

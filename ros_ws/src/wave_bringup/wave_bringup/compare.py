@@ -19,6 +19,7 @@ A failed run is never dropped: its cell shows ``n_ok/n`` and the run appears, wi
 in the failed-runs table. Landing windows use :class:`wave_bringup.landing.LandingLimits`
 (defaults, or the ``--*-limit`` flags), computed from each run's recorded series.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,10 +32,11 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -48,11 +50,18 @@ COLUMNS: tuple[tuple[str, str, Callable[[Mapping[str, Any], Mapping[str, Any]], 
     ('pred_nrmse_heave', 'pred. NRMSE heave @τ', lambda m, _l: m['prediction']['nrmse']['heave']),
     ('pred_nrmse_roll', 'pred. NRMSE roll @τ', lambda m, _l: m['prediction']['nrmse']['roll']),
     ('pred_nrmse_pitch', 'pred. NRMSE pitch @τ', lambda m, _l: m['prediction']['nrmse']['pitch']),
-    ('stroke_limit_pct', 'legs at stroke end [% ticks]', lambda m, _l: m['legs']['stroke_limit_time_pct']),
-    ('actuator_saturation_pct', 'actuator saturation [% leg-time]',
-     lambda m, _l: 100.0 * m['legs']['actuator_saturation_time_s'] / (6.0 * m['duration_s'])),
-    ('landing_deck_pct', 'landing window deck [%]', lambda _m, l: l['deck']['inside_pct']),
-    ('landing_pad_pct', 'landing window pad [%]', lambda _m, l: l['pad']['inside_pct']),
+    (
+        'stroke_limit_pct',
+        'legs at stroke end [% ticks]',
+        lambda m, _l: m['legs']['stroke_limit_time_pct'],
+    ),
+    (
+        'actuator_saturation_pct',
+        'actuator saturation [% leg-time]',
+        lambda m, _lm: 100.0 * m['legs']['actuator_saturation_time_s'] / (6.0 * m['duration_s']),
+    ),
+    ('landing_deck_pct', 'landing window deck [%]', lambda _m, lm: lm['deck']['inside_pct']),
+    ('landing_pad_pct', 'landing window pad [%]', lambda _m, lm: lm['pad']['inside_pct']),
 )
 #: the metrics shown again as predictor × sea-state pivot tables
 PIVOTS = ('heave_reduction_pct', 'pred_nrmse_heave', 'landing_pad_pct')
@@ -92,13 +101,17 @@ def parse_sea_states(text: str) -> list[str]:
     """``'3,4,5'`` (Beaufort numbers), ``'b4'``, ``'wmo_3'`` or preset names → preset names."""
     from wave_bringup.cli import _sea_preset
     from wave_sim.sea import PRESETS
+
     out: list[str] = []
     for part in text.split(','):
         if not part.strip():
             continue
         name = _sea_preset(part)
         if name not in PRESETS:
-            msg = f'--sea-states: {part.strip()!r} is not a sea preset; allowed Beaufort 0-8, wmo_0-6 or {", ".join(PRESETS)}'
+            msg = (
+                f'--sea-states: {part.strip()!r} is not a sea preset; '
+                f'allowed Beaufort 0-8, wmo_0-6 or {", ".join(PRESETS)}'
+            )
             raise CompareError(msg)
         if name not in out:
             out.append(name)
@@ -109,6 +122,7 @@ def parse_sea_states(text: str) -> list[str]:
 
 def parse_predictors(text: str) -> list[str]:
     from wave_bringup.config import PREDICTOR_NAMES
+
     out = []
     for p in (x.strip() for x in text.split(',')):
         if not p:
@@ -153,12 +167,14 @@ class RunRecord:
     fault: str = ''
     values: dict[str, float] = field(default_factory=dict)
     landing: dict[str, Any] = field(default_factory=dict)
-    report: str = ''               # path of the run's report/index.html ('' if none)
+    report: str = ''  # path of the run's report/index.html ('' if none)
     wall_s: float = float('nan')
     reused: bool = False
 
 
-def matrix(predictors: Sequence[str], sea_states: Sequence[str], seeds: Sequence[int]) -> list[RunSpec]:
+def matrix(
+    predictors: Sequence[str], sea_states: Sequence[str], seeds: Sequence[int]
+) -> list[RunSpec]:
     """Every run, sea state-major (so early results cover every predictor)."""
     return [RunSpec(p, s, k) for s in sea_states for k in seeds for p in predictors]
 
@@ -183,11 +199,18 @@ def _values(metrics: Mapping[str, Any], landing: Mapping[str, Any]) -> dict[str,
     return out
 
 
-def score_run(rec: RunRecord, metrics: Mapping[str, Any], cfg: Any, limits: LandingLimits,
-              report: bool, frames: bool) -> RunRecord:
+def score_run(
+    rec: RunRecord,
+    metrics: Mapping[str, Any],
+    cfg: Any,
+    limits: LandingLimits,
+    report: bool,
+    frames: bool,
+) -> RunRecord:
     """Landing window from the run's series, the table values, and (optionally) its report."""
     from wave_bringup.report import landing_summary, render_report
     from wave_bringup.series import load_series
+
     run_dir = Path(rec.run_dir)
     try:
         rec.landing = landing_summary(load_series(run_dir), cfg, limits)
@@ -204,8 +227,17 @@ def score_run(rec: RunRecord, metrics: Mapping[str, Any], cfg: Any, limits: Land
     return rec
 
 
-def run_one(spec: RunSpec, cfg: Any, runs_dir: Path, limits: LandingLimits, *, report: bool = True,
-            frames: bool = True, resume: bool = False, runner: Runner | None = None) -> RunRecord:
+def run_one(
+    spec: RunSpec,
+    cfg: Any,
+    runs_dir: Path,
+    limits: LandingLimits,
+    *,
+    report: bool = True,
+    frames: bool = True,
+    resume: bool = False,
+    runner: Runner | None = None,
+) -> RunRecord:
     """Run (or, with ``resume``, reuse) one matrix run and score it; never raises."""
     run_dir = runs_dir / spec.run_id
     rec = RunRecord(spec.predictor, spec.sea_state, spec.seed, spec.run_id, str(run_dir))
@@ -218,7 +250,7 @@ def run_one(spec: RunSpec, cfg: Any, runs_dir: Path, limits: LandingLimits, *, r
         rec.reused = True
         metrics: Mapping[str, Any] = saved
         page = run_dir / 'report' / 'index.html'
-        try:   # re-render a missing report, or one drawn with other landing limits
+        try:  # re-render a missing report, or one drawn with other landing limits
             drawn = json.loads((page.parent / 'summary.json').read_text()).get('landing_limits')
         except (OSError, ValueError):
             drawn = None
@@ -230,10 +262,13 @@ def run_one(spec: RunSpec, cfg: Any, runs_dir: Path, limits: LandingLimits, *, r
         return rec
     if run_dir.exists() and any(run_dir.iterdir()):
         if not resume:
-            rec.fault = f'{run_dir} exists (use a new --out, or --resume to re-run failed runs only)'
+            rec.fault = (
+                f'{run_dir} exists (use a new --out, or --resume to re-run failed runs only)'
+            )
             return rec
         import shutil
-        shutil.rmtree(run_dir)              # a failed or interrupted run: run it again
+
+        shutil.rmtree(run_dir)  # a failed or interrupted run: run it again
     if runner is None:
         from wave_bringup.experiment import run_experiment as runner
     try:
@@ -244,14 +279,26 @@ def run_one(spec: RunSpec, cfg: Any, runs_dir: Path, limits: LandingLimits, *, r
         return rec
     rec.wall_s = time.monotonic() - t0
     if metrics.get('exit_code') != 0:
-        rec.fault = _one_line(metrics.get('fault') or metrics.get('error') or f'exit code {metrics.get("exit_code")}')
+        rec.fault = _one_line(
+            metrics.get('fault') or metrics.get('error') or f'exit code {metrics.get("exit_code")}'
+        )
         return rec
     return score_run(rec, metrics, cfg, limits, report, frames)
 
 
-def run_matrix(specs: Sequence[RunSpec], make_cfg: Callable[[RunSpec], Any], out: Path, *, jobs: int = 1,
-               limits: LandingLimits | None = None, report: bool = True, frames: bool = True,
-               resume: bool = False, progress: bool = True, runner: Runner | None = None) -> list[RunRecord]:
+def run_matrix(
+    specs: Sequence[RunSpec],
+    make_cfg: Callable[[RunSpec], Any],
+    out: Path,
+    *,
+    jobs: int = 1,
+    limits: LandingLimits | None = None,
+    report: bool = True,
+    frames: bool = True,
+    resume: bool = False,
+    progress: bool = True,
+    runner: Runner | None = None,
+) -> list[RunRecord]:
     """Run every spec (``jobs`` at a time) and return the records in spec order.
 
     ``make_cfg(spec)`` builds the run's ExperimentConfig; a config error fails that run only.
@@ -267,11 +314,25 @@ def run_matrix(specs: Sequence[RunSpec], make_cfg: Callable[[RunSpec], Any], out
         try:
             cfg = make_cfg(spec)
         except Exception as exc:  # noqa: BLE001 - e.g. ConfigError for this predictor/sea
-            rec = RunRecord(spec.predictor, spec.sea_state, spec.seed, spec.run_id, str(runs_dir / spec.run_id),
-                            fault=f'configuration: {_one_line(exc)}')
+            rec = RunRecord(
+                spec.predictor,
+                spec.sea_state,
+                spec.seed,
+                spec.run_id,
+                str(runs_dir / spec.run_id),
+                fault=f'configuration: {_one_line(exc)}',
+            )
         else:
-            rec = run_one(spec, cfg, runs_dir, limits, report=report, frames=frames, resume=resume,
-                          runner=runner)
+            rec = run_one(
+                spec,
+                cfg,
+                runs_dir,
+                limits,
+                report=report,
+                frames=frames,
+                resume=resume,
+                runner=runner,
+            )
         with log_lock, log.open('a') as fh:
             fh.write(json.dumps(asdict(rec), default=float) + '\n')
         return rec
@@ -279,6 +340,7 @@ def run_matrix(specs: Sequence[RunSpec], make_cfg: Callable[[RunSpec], Any], out
     bar = None
     if progress:
         from tqdm import tqdm
+
         bar = tqdm(total=len(specs), unit='run', desc='compare', file=sys.stderr)
     results: dict[RunSpec, RunRecord] = {}
     failed = 0
@@ -293,7 +355,9 @@ def run_matrix(specs: Sequence[RunSpec], make_cfg: Callable[[RunSpec], Any], out
                 bar.set_postfix_str(f'{rec.run_id} {rec.status}, {failed} failed', refresh=False)
                 bar.update(1)
     except KeyboardInterrupt:
-        print('\nwavecomp compare: interrupted; waiting for the running runs to stop', file=sys.stderr)
+        print(
+            '\nwavecomp compare: interrupted; waiting for the running runs to stop', file=sys.stderr
+        )
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     finally:
@@ -323,12 +387,17 @@ class Cell:
         return sum(r.status == 'ok' for r in self.runs)
 
 
-def summarise(records: Sequence[RunRecord], predictors: Sequence[str], sea_states: Sequence[str]) -> list[Cell]:
+def summarise(
+    records: Sequence[RunRecord], predictors: Sequence[str], sea_states: Sequence[str]
+) -> list[Cell]:
     """One :class:`Cell` per (predictor, sea state), sea-state-major, failed runs counted."""
     cells = []
     for sea in sea_states:
         for pred in predictors:
-            runs = sorted((r for r in records if r.predictor == pred and r.sea_state == sea), key=lambda r: r.seed)
+            runs = sorted(
+                (r for r in records if r.predictor == pred and r.sea_state == sea),
+                key=lambda r: r.seed,
+            )
             ok = [r for r in runs if r.status == 'ok']
             mean, std = {}, {}
             for key, _h, _g in COLUMNS:
@@ -358,34 +427,84 @@ def _rel(path: str, base: Path) -> str:
         return path
 
 
-def write_tables(cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]) -> dict[str, Path]:
+def write_tables(
+    cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]
+) -> dict[str, Path]:
     """``compare.csv``/``.md``/``.html``, ``runs.csv`` and ``compare.json`` in ``out``."""
-    paths = {k: out / f for k, f in (('csv', 'compare.csv'), ('md', 'compare.md'), ('html', 'compare.html'),
-                                     ('runs', 'runs.csv'), ('json', 'compare.json'))}
+    paths = {
+        k: out / f
+        for k, f in (
+            ('csv', 'compare.csv'),
+            ('md', 'compare.md'),
+            ('html', 'compare.html'),
+            ('runs', 'runs.csv'),
+            ('json', 'compare.json'),
+        )
+    }
     keys = [k for k, _h, _g in COLUMNS]
     with paths['csv'].open('w', newline='') as fh:
         w = csv.writer(fh)
-        w.writerow(['predictor', 'sea_state', 'n_ok', 'n_runs']
-                   + [f'{k}_{s}' for k in keys for s in ('mean', 'std')] + ['failed_seeds', 'reports'])
+        w.writerow(
+            ['predictor', 'sea_state', 'n_ok', 'n_runs']
+            + [f'{k}_{s}' for k in keys for s in ('mean', 'std')]
+            + ['failed_seeds', 'reports']
+        )
         for c in cells:
-            w.writerow([c.predictor, c.sea_state, c.n_ok, c.n]
-                       + [f'{v:.6g}' for k in keys for v in (c.mean[k], c.std[k])]
-                       + [' '.join(str(r.seed) for r in c.runs if r.status != 'ok'),
-                          ' '.join(_rel(r.report, out) for r in c.runs if r.report)])
+            w.writerow(
+                [c.predictor, c.sea_state, c.n_ok, c.n]
+                + [f'{v:.6g}' for k in keys for v in (c.mean[k], c.std[k])]
+                + [
+                    ' '.join(str(r.seed) for r in c.runs if r.status != 'ok'),
+                    ' '.join(_rel(r.report, out) for r in c.runs if r.report),
+                ]
+            )
     with paths['runs'].open('w', newline='') as fh:
         w = csv.writer(fh)
-        w.writerow(['predictor', 'sea_state', 'seed', 'run_id', 'status', 'fault', 'wall_s', 'reused']
-                   + keys + ['report'])
+        w.writerow(
+            ['predictor', 'sea_state', 'seed', 'run_id', 'status', 'fault', 'wall_s', 'reused']
+            + keys
+            + ['report']
+        )
         for r in records:
-            w.writerow([r.predictor, r.sea_state, r.seed, r.run_id, r.status, r.fault, f'{r.wall_s:.1f}', r.reused]
-                       + [f'{r.values.get(k, math.nan):.6g}' for k in keys] + [_rel(r.report, out) if r.report else ''])
+            w.writerow(
+                [
+                    r.predictor,
+                    r.sea_state,
+                    r.seed,
+                    r.run_id,
+                    r.status,
+                    r.fault,
+                    f'{r.wall_s:.1f}',
+                    r.reused,
+                ]
+                + [f'{r.values.get(k, math.nan):.6g}' for k in keys]
+                + [_rel(r.report, out) if r.report else '']
+            )
     paths['md'].write_text(_markdown(cells, records, out, meta))
     paths['html'].write_text(_html(cells, records, out, meta))
-    paths['json'].write_text(json.dumps({'meta': dict(meta), 'columns': {k: h for k, h, _g in COLUMNS},
-                                         'cells': [{'predictor': c.predictor, 'sea_state': c.sea_state, 'n_ok': c.n_ok,
-                                                    'n_runs': c.n, 'mean': c.mean, 'std': c.std,
-                                                    'runs': [r.run_id for r in c.runs]} for c in cells],
-                                         'runs': [asdict(r) for r in records]}, indent=2, default=float))
+    paths['json'].write_text(
+        json.dumps(
+            {
+                'meta': dict(meta),
+                'columns': {k: h for k, h, _g in COLUMNS},
+                'cells': [
+                    {
+                        'predictor': c.predictor,
+                        'sea_state': c.sea_state,
+                        'n_ok': c.n_ok,
+                        'n_runs': c.n,
+                        'mean': c.mean,
+                        'std': c.std,
+                        'runs': [r.run_id for r in c.runs],
+                    }
+                    for c in cells
+                ],
+                'runs': [asdict(r) for r in records],
+            },
+            indent=2,
+            default=float,
+        )
+    )
     return paths
 
 
@@ -405,42 +524,72 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 
 def _header_text(meta: Mapping[str, Any]) -> str:
     lim = meta['landing_limits']
-    return (f"{len(meta['predictors'])} predictors × {len(meta['sea_states'])} sea states × "
-            f"{len(meta['seeds'])} seeds, {meta['duration_s']:g} s per run (metrics after {meta['warmup_s']:g} s). "
-            f"Mean ± sample std over the seeds that ran; n = runs that ran / runs asked for. "
-            f"Landing window: % of time (after the warm-up) with |roll| ≤ {lim['roll_deg']:g}°, "
-            f"|pitch| ≤ {lim['pitch_deg']:g}°, |heave velocity| ≤ {lim['heave_rate_mps']:g} m/s "
-            f"in windows ≥ {lim['min_quiescent_s']:g} s ({LIMITS_SOURCE}). NRMSE at the controller lead time τ.")
+    return (
+        f"{len(meta['predictors'])} predictors × {len(meta['sea_states'])} sea states × "
+        f"{len(meta['seeds'])} seeds, {meta['duration_s']:g} s per run (metrics after {meta['warmup_s']:g} s). "
+        f"Mean ± sample std over the seeds that ran; n = runs that ran / runs asked for. "
+        f"Landing window: % of time (after the warm-up) with |roll| ≤ {lim['roll_deg']:g}°, "
+        f"|pitch| ≤ {lim['pitch_deg']:g}°, |heave velocity| ≤ {lim['heave_rate_mps']:g} m/s "
+        f"in windows ≥ {lim['min_quiescent_s']:g} s ({LIMITS_SOURCE}). NRMSE at the controller lead time τ."
+    )
 
 
-def _markdown(cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]) -> str:
+def _markdown(
+    cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]
+) -> str:
     header = ['predictor', 'sea state', 'n'] + [h for _k, h, _g in COLUMNS] + ['runs (reports)']
-    rows = [[c.predictor, c.sea_state, f'{c.n_ok}/{c.n}'] + [_pm(c.mean[k], c.std[k]) for k, _h, _g in COLUMNS]
-            + [_seed_links_md(c, out)] for c in cells]
-    text = [f"# wavecomp compare ({meta['created']})", '', _header_text(meta), '', _md_table(header, rows), '']
+    rows = [
+        [c.predictor, c.sea_state, f'{c.n_ok}/{c.n}']
+        + [_pm(c.mean[k], c.std[k]) for k, _h, _g in COLUMNS]
+        + [_seed_links_md(c, out)]
+        for c in cells
+    ]
+    text = [
+        f"# wavecomp compare ({meta['created']})",
+        '',
+        _header_text(meta),
+        '',
+        _md_table(header, rows),
+        '',
+    ]
     for key in PIVOTS:
         title = dict((k, h) for k, h, _g in COLUMNS)[key]
         seas = list(dict.fromkeys(c.sea_state for c in cells))
         preds = list(dict.fromkeys(c.predictor for c in cells))
         by = {(c.predictor, c.sea_state): c for c in cells}
-        text += [f'## {title}', '', _md_table(['predictor'] + seas, [[p] + [_pm(by[p, s].mean[key], by[p, s].std[key])
-                                                                            for s in seas] for p in preds]), '']
+        text += [
+            f'## {title}',
+            '',
+            _md_table(
+                ['predictor'] + seas,
+                [[p] + [_pm(by[p, s].mean[key], by[p, s].std[key]) for s in seas] for p in preds],
+            ),
+            '',
+        ]
     failed = [r for r in records if r.status != 'ok']
     text += ['## Failed runs', '']
-    text += ([_md_table(['run', 'fault'], [[r.run_id, r.fault.replace('|', '\\|')] for r in failed])] if failed
-             else ['none'])
+    text += (
+        [_md_table(['run', 'fault'], [[r.run_id, r.fault.replace('|', '\\|')] for r in failed])]
+        if failed
+        else ['none']
+    )
     return '\n'.join(text) + '\n'
 
 
-_CSS = """body{font-family:system-ui,sans-serif;margin:1em;color:#222}table{border-collapse:collapse;margin:.5em 0 1.5em}
+_CSS = """body{font-family:system-ui,sans-serif;margin:1em;color:#222}
+table{border-collapse:collapse;margin:.5em 0 1.5em}
 td,th{border:1px solid #ccc;padding:3px 7px;text-align:right;white-space:nowrap}th{background:#f0f0f0}
 td:first-child,td:nth-child(2){text-align:left}.bad{color:#b00}.note{color:#555;max-width:70em}"""
 
 
-def _html(cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]) -> str:
+def _html(
+    cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]
+) -> str:
     esc = html.escape
-    head = ''.join(f'<th>{esc(h)}</th>' for h in ['predictor', 'sea state', 'n'] + [h for _k, h, _g in COLUMNS]
-                   + ['runs (reports)'])
+    head = ''.join(
+        f'<th>{esc(h)}</th>'
+        for h in ['predictor', 'sea state', 'n'] + [h for _k, h, _g in COLUMNS] + ['runs (reports)']
+    )
     body = []
     for c in cells:
         links = []
@@ -448,31 +597,55 @@ def _html(cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: 
             cls = '' if r.status == 'ok' else ' class="bad"'
             title = f' title="{esc(r.fault)}"' if r.fault else ''
             label = f's{r.seed}' + ('' if r.status == 'ok' else ' ✗')
-            links.append(f'<a href="{esc(_rel(r.report, out))}"{cls}{title}>{label}</a>' if r.report
-                         else f'<span{cls}{title}>{label}</span>')
+            links.append(
+                f'<a href="{esc(_rel(r.report, out))}"{cls}{title}>{label}</a>'
+                if r.report
+                else f'<span{cls}{title}>{label}</span>'
+            )
         n_cls = '' if c.n_ok == c.n else ' class="bad"'
-        body.append(f'<tr><td>{esc(c.predictor)}</td><td>{esc(c.sea_state)}</td><td{n_cls}>{c.n_ok}/{c.n}</td>'
-                    + ''.join(f'<td>{esc(_pm(c.mean[k], c.std[k]))}</td>' for k, _h, _g in COLUMNS)
-                    + f'<td>{" ".join(links)}</td></tr>')
-    parts = [f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>wavecomp compare</title>'
-             f'<style>{_CSS}</style></head><body><h1>wavecomp compare ({esc(meta["created"])})</h1>',
-             f'<p class="note">{esc(_header_text(meta))}</p>', f'<table><tr>{head}</tr>{"".join(body)}</table>']
+        body.append(
+            f'<tr><td>{esc(c.predictor)}</td><td>{esc(c.sea_state)}</td><td{n_cls}>{c.n_ok}/{c.n}</td>'
+            + ''.join(f'<td>{esc(_pm(c.mean[k], c.std[k]))}</td>' for k, _h, _g in COLUMNS)
+            + f'<td>{" ".join(links)}</td></tr>'
+        )
+    parts = [
+        f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>wavecomp compare</title>'
+        f'<style>{_CSS}</style></head><body><h1>wavecomp compare ({esc(meta["created"])})</h1>',
+        f'<p class="note">{esc(_header_text(meta))}</p>',
+        f'<table><tr>{head}</tr>{"".join(body)}</table>',
+    ]
     seas = list(dict.fromkeys(c.sea_state for c in cells))
     preds = list(dict.fromkeys(c.predictor for c in cells))
     by = {(c.predictor, c.sea_state): c for c in cells}
     for key in PIVOTS:
         title = dict((k, h) for k, h, _g in COLUMNS)[key]
-        rows = ''.join(f'<tr><td>{esc(p)}</td>' + ''.join(f'<td>{esc(_pm(by[p, s].mean[key], by[p, s].std[key]))}</td>'
-                                                          for s in seas) + '</tr>' for p in preds)
-        parts.append(f'<h2>{esc(title)}</h2><table><tr><th>predictor</th>'
-                     + ''.join(f'<th>{esc(s)}</th>' for s in seas) + f'</tr>{rows}</table>')
+        rows = ''.join(
+            f'<tr><td>{esc(p)}</td>'
+            + ''.join(f'<td>{esc(_pm(by[p, s].mean[key], by[p, s].std[key]))}</td>' for s in seas)
+            + '</tr>'
+            for p in preds
+        )
+        parts.append(
+            f'<h2>{esc(title)}</h2><table><tr><th>predictor</th>'
+            + ''.join(f'<th>{esc(s)}</th>' for s in seas)
+            + f'</tr>{rows}</table>'
+        )
     failed = [r for r in records if r.status != 'ok']
     parts.append('<h2>Failed runs</h2>')
-    parts.append('<table><tr><th>run</th><th>fault</th></tr>' + ''.join(
-        f'<tr><td>{esc(r.run_id)}</td><td style="text-align:left">{esc(r.fault)}</td></tr>' for r in failed)
-        + '</table>' if failed else '<p>none</p>')
-    parts.append('<p class="note">Also: <a href="compare.csv">compare.csv</a>, <a href="runs.csv">runs.csv</a>, '
-                 '<a href="compare.json">compare.json</a>.</p></body></html>')
+    parts.append(
+        '<table><tr><th>run</th><th>fault</th></tr>'
+        + ''.join(
+            f'<tr><td>{esc(r.run_id)}</td><td style="text-align:left">{esc(r.fault)}</td></tr>'
+            for r in failed
+        )
+        + '</table>'
+        if failed
+        else '<p>none</p>'
+    )
+    parts.append(
+        '<p class="note">Also: <a href="compare.csv">compare.csv</a>, <a href="runs.csv">runs.csv</a>, '
+        '<a href="compare.json">compare.json</a>.</p></body></html>'
+    )
     return '\n'.join(parts) + '\n'
 
 
@@ -481,26 +654,55 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='wavecomp compare',
         description='Run a predictor × sea-state × seed matrix of closed-loop experiments (each on its own '
-                    'ROS domain) and write the table of mean ± std per cell (CSV, Markdown, HTML).',
+        'ROS domain) and write the table of mean ± std per cell (CSV, Markdown, HTML).',
         epilog='full matrix: wavecomp compare --predictors oracle,fft_kalman,ar,persistence '
-               '--sea-states 3,4,5 --seeds 1-5 --jobs 2')
-    p.add_argument('--predictors', default='oracle,fft_kalman,ar,persistence',
-                   help='comma list of predictors (default: all four)')
-    p.add_argument('--sea-states', default='3,4,5', help="Beaufort numbers or presets, e.g. 3,4,5 or wmo_3 (default 3,4,5)")
+        '--sea-states 3,4,5 --seeds 1-5 --jobs 2',
+    )
+    p.add_argument(
+        '--predictors',
+        default='oracle,fft_kalman,ar,persistence',
+        help='comma list of predictors (default: all four)',
+    )
+    p.add_argument(
+        '--sea-states',
+        default='3,4,5',
+        help="Beaufort numbers or presets, e.g. 3,4,5 or wmo_3 (default 3,4,5)",
+    )
     p.add_argument('--seeds', default='1-5', help='seeds: 1-5, 1,2,7 or 1-3,8 (default 1-5)')
-    p.add_argument('--jobs', type=int, default=1, help='runs at a time (each is 5 node processes; default 1)')
+    p.add_argument(
+        '--jobs', type=int, default=1, help='runs at a time (each is 5 node processes; default 1)'
+    )
     p.add_argument('--duration', type=float, help='sim time per run [s] (default: the config, 120)')
-    p.add_argument('--warmup', type=float, help='warm-up excluded from the metrics [s] (default: the config, 20)')
+    p.add_argument(
+        '--warmup',
+        type=float,
+        help='warm-up excluded from the metrics [s] (default: the config, 20)',
+    )
     p.add_argument('--out', type=Path, help='output directory (default: runs/compare_<date-time>)')
     p.add_argument('--config', type=Path, help='experiment YAML applied to every run')
-    p.add_argument('--set', action='append', metavar='SECTION.KEY=VALUE', help='override a config key in every run')
-    p.add_argument('--resume', action='store_true', help='reuse the finished runs in --out, re-run the failed ones')
+    p.add_argument(
+        '--set',
+        action='append',
+        metavar='SECTION.KEY=VALUE',
+        help='override a config key in every run',
+    )
+    p.add_argument(
+        '--resume',
+        action='store_true',
+        help='reuse the finished runs in --out, re-run the failed ones',
+    )
     p.add_argument('--no-report', action='store_true', help='do not render each run\'s report')
-    p.add_argument('--no-frames', action='store_true', help='reports without the TinyRenderer frames')
+    p.add_argument(
+        '--no-frames', action='store_true', help='reports without the TinyRenderer frames'
+    )
     p.add_argument('--roll-limit-deg', type=float, help='landing limit on |roll| (default 2.5)')
     p.add_argument('--pitch-limit-deg', type=float, help='landing limit on |pitch| (default 1.5)')
-    p.add_argument('--heave-rate-limit-mps', type=float, help='landing limit on |heave velocity| (default 1.0)')
-    p.add_argument('--min-window-s', type=float, help='minimum quiescent window that counts (default 0)')
+    p.add_argument(
+        '--heave-rate-limit-mps', type=float, help='landing limit on |heave velocity| (default 1.0)'
+    )
+    p.add_argument(
+        '--min-window-s', type=float, help='minimum quiescent window that counts (default 0)'
+    )
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 
@@ -525,18 +727,23 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
             run['duration_s'] = args.duration
         if args.warmup is not None:
             run['warmup_s'] = args.warmup
-        run['report'] = False                 # compare renders the reports itself (its limits, --no-frames)
-        probe = load_config(args.config, base)  # validates the shared settings before any run starts
+        run['report'] = False  # compare renders the reports itself (its limits, --no-frames)
+        probe = load_config(
+            args.config, base
+        )  # validates the shared settings before any run starts
         limits = limits_from_args(args, probe)
     except (CompareError, ConfigError) as exc:
         print(f'wavecomp compare: {exc}', file=sys.stderr)
         return 2
-    except SystemExit as exc:                 # _parse_set on a malformed --set
+    except SystemExit as exc:  # _parse_set on a malformed --set
         print(f'wavecomp compare: {exc}', file=sys.stderr)
         return 2
     out = args.out or Path('runs') / f'compare_{_dt.datetime.now().strftime("%Y%m%d-%H%M%S")}'
     if (out / 'runs').exists() and any((out / 'runs').iterdir()) and not args.resume:
-        print(f'wavecomp compare: {out}/runs already holds runs; use another --out or --resume', file=sys.stderr)
+        print(
+            f'wavecomp compare: {out}/runs already holds runs; use another --out or --resume',
+            file=sys.stderr,
+        )
         return 2
     out.mkdir(parents=True, exist_ok=True)
 
@@ -548,19 +755,41 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
 
     specs = matrix(predictors, seas, seeds)
     t0 = time.monotonic()
-    records = run_matrix(specs, make_cfg, out, jobs=args.jobs, limits=limits, report=not args.no_report,
-                         frames=not args.no_frames, resume=args.resume, progress=not args.quiet, runner=runner)
-    meta = {'created': _dt.datetime.now().isoformat(timespec='seconds'), 'predictors': predictors,
-            'sea_states': seas, 'seeds': seeds, 'jobs': args.jobs, 'duration_s': probe.run.duration_s,
-            'warmup_s': probe.run.warmup_s, 'config': str(args.config) if args.config else None,
-            'set': args.set or [], 'landing_limits': asdict(limits), 'wall_s': time.monotonic() - t0,
-            'argv': list(argv) if argv is not None else sys.argv[1:]}
+    records = run_matrix(
+        specs,
+        make_cfg,
+        out,
+        jobs=args.jobs,
+        limits=limits,
+        report=not args.no_report,
+        frames=not args.no_frames,
+        resume=args.resume,
+        progress=not args.quiet,
+        runner=runner,
+    )
+    meta = {
+        'created': _dt.datetime.now().isoformat(timespec='seconds'),
+        'predictors': predictors,
+        'sea_states': seas,
+        'seeds': seeds,
+        'jobs': args.jobs,
+        'duration_s': probe.run.duration_s,
+        'warmup_s': probe.run.warmup_s,
+        'config': str(args.config) if args.config else None,
+        'set': args.set or [],
+        'landing_limits': asdict(limits),
+        'wall_s': time.monotonic() - t0,
+        'argv': list(argv) if argv is not None else sys.argv[1:],
+    }
     cells = summarise(records, predictors, seas)
     paths = write_tables(cells, records, out, meta)
     failed = [r for r in records if r.status != 'ok']
     print(paths['md'].read_text().split('\n## ')[0])
-    print(f'wavecomp compare: {len(records) - len(failed)}/{len(records)} runs ok in {meta["wall_s"]:.0f} s; '
-          f'table {paths["html"]}', file=sys.stderr)
+    print(
+        f'wavecomp compare: {len(records) - len(failed)}/{len(records)} runs ok in {meta["wall_s"]:.0f} s; '
+        f'table {paths["html"]}',
+        file=sys.stderr,
+    )
     for r in failed:
         print(f'wavecomp compare: FAILED {r.run_id}: {r.fault}', file=sys.stderr)
     return 1 if failed else 0

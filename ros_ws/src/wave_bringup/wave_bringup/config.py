@@ -7,14 +7,16 @@ in the pure module (one source of truth for defaults, ranges and units). Default
 wrong type or out-of-range value is a :class:`~wavecomp_common.config.ConfigError` naming the
 key path, the value and the allowed range.
 """
+
 from __future__ import annotations
 
 import copy
 import hashlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import yaml
 
@@ -33,8 +35,15 @@ from wave_sim.sensor import SensorConfig
 from wave_sim.ship import ShipConfig
 from wave_sim.wave_platform import WavePlatformLimits
 from wave_sim.world import WorldConfig
-from wavecomp_common.config import ConfigError, annotated_yaml, from_mapping, param, section, to_mapping, validate
-
+from wavecomp_common.config import (
+    ConfigError,
+    annotated_yaml,
+    from_mapping,
+    param,
+    section,
+    to_mapping,
+    validate,
+)
 
 PREDICTOR_NAMES = ('ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle')
 
@@ -52,21 +61,38 @@ class RunConfig:
     mode: str = param('lockstep', choices=('lockstep', 'realtime'), doc='time model (DESIGN.md §5)')
     control_rate_hz: float = param(50.0, 1.0, 500.0, 'Hz', 'sensor and leg-command tick rate')
     warmup_s: float = param(20.0, 0.0, 3600.0, 's', 'convergence time excluded from the metrics')
-    deadline_timeout_s: float = param(2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command')
-    first_tick_timeout_s: float = param(10.0, 0.001, 600.0, 's',
-                                        'lockstep: wall time to wait for the command of tick 0 (first callbacks are slow)')
-    qos_reliability: str = param('reliable', choices=('reliable', 'best_effort'),
-                                 doc='QoS reliability of every data topic (the recorder adapts to it)')
+    deadline_timeout_s: float = param(
+        2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command'
+    )
+    first_tick_timeout_s: float = param(
+        10.0,
+        0.001,
+        600.0,
+        's',
+        'lockstep: wall time to wait for the command of tick 0 (first callbacks are slow)',
+    )
+    qos_reliability: str = param(
+        'reliable',
+        choices=('reliable', 'best_effort'),
+        doc='QoS reliability of every data topic (the recorder adapts to it)',
+    )
     predictor: str = param('ar_short', choices=PREDICTOR_NAMES, doc='predictor executable to run')
-    scenario: str = param('sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step")
+    scenario: str = param(
+        'sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step"
+    )
     step_height_m: float = param(0.5, -1.5, 1.5, 'm', 'step scenario: heave step height')
     step_time_s: float = param(5.0, 0.0, 3600.0, 's', 'step scenario: step time')
     record: bool = param(True, doc='record every topic to an MCAP bag')
     report: bool = param(True, doc='render the HTML report at the end of the run')
     startup_timeout_s: float = param(60.0, 1.0, 600.0, 's', 'wall time for the graph to come up')
-    stop_timeout_s: float = param(5.0, 0.1, 60.0, 's', 'wall time per node after SIGINT before escalating')
-    restart_dead_nodes: bool = param(False, doc='restart a dead hinf_filter or predictor instead of stopping the run '
-                                                '(they re-initialise from fresh data); any other dead node stops it')
+    stop_timeout_s: float = param(
+        5.0, 0.1, 60.0, 's', 'wall time per node after SIGINT before escalating'
+    )
+    restart_dead_nodes: bool = param(
+        False,
+        doc='restart a dead hinf_filter or predictor instead of stopping the run '
+        '(they re-initialise from fresh data); any other dead node stops it',
+    )
     max_restarts: int = param(3, 0, 100, '', 'restarts allowed per node with restart_dead_nodes')
 
     def __post_init__(self) -> None:
@@ -81,13 +107,26 @@ class FilterSection:
     # the measured omega0, notches at the interference lines, DC passed) is within ~1 % of a pure
     # ~20 ms delay over the wave band, and that delay is in the controller's lead time.
     # bypass=true (forward the measurement unfiltered) stays as an ablation.
-    bypass: bool = param(False, doc='forward the measurement unfiltered (ablation; false = the paper chain with the H-infinity filter)')
-    gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises')
-    frozen_after_s: float = param(0.2, 0.0, 60.0, 's',
-                                  'a measurement unchanged (bit for bit) this long is a frozen sensor: rejected (0 = off)')
-    omega0_from_sea: bool = param(False, doc="start design.omega0_rad_s at the simulator's own deck-spectrum peak "
-                                  "(oracle knowledge; default: the configured omega0, then design.adaptive_omega0 "
-                                  "re-identifies it from the measurement)")
+    bypass: bool = param(
+        False,
+        doc='forward the measurement unfiltered (ablation; false = the paper chain with the H-infinity filter)',
+    )
+    gap_reset_s: float = param(
+        0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises'
+    )
+    frozen_after_s: float = param(
+        0.2,
+        0.0,
+        60.0,
+        's',
+        'a measurement unchanged (bit for bit) this long is a frozen sensor: rejected (0 = off)',
+    )
+    omega0_from_sea: bool = param(
+        False,
+        doc="start design.omega0_rad_s at the simulator's own deck-spectrum peak "
+        "(oracle knowledge; default: the configured omega0, then design.adaptive_omega0 "
+        "re-identifies it from the measurement)",
+    )
     design: HinfConfig = section(HinfConfig)
 
 
@@ -96,12 +135,30 @@ class PredictorSection:
     """Predictor node settings shared by every predictor, plus each predictor's own section."""
 
     horizon_s: float = param(1.0, 0.05, 30.0, 's', 'forecast horizon of the published Path')
-    path_dt_s: float = param(0.05, 0.001, 1.0, 's', 'time step between the Path poses (linear interpolation between them)')
-    gap_reset_s: float = param(0.5, 0.01, 60.0, 's', 'input gap after which the predictor re-initialises')
-    coast_limit_s: float = param(1.0, 0.0, 60.0, 's',
-                                 'on invalid input, forecast open-loop from the model this long, then no forecast (controller holds)')
-    fusion_alpha: float = param(0.3, 0.01, 1.0, '',
-                                'forecast fusion: weight of the newest forecast of each future instant (1 = off)')
+    path_dt_s: float = param(
+        0.05,
+        0.001,
+        1.0,
+        's',
+        'time step between the Path poses (linear interpolation between them)',
+    )
+    gap_reset_s: float = param(
+        0.5, 0.01, 60.0, 's', 'input gap after which the predictor re-initialises'
+    )
+    coast_limit_s: float = param(
+        1.0,
+        0.0,
+        60.0,
+        's',
+        'on invalid input, forecast open-loop from the model this long, then no forecast (controller holds)',
+    )
+    fusion_alpha: float = param(
+        0.3,
+        0.01,
+        1.0,
+        '',
+        'forecast fusion: weight of the newest forecast of each future instant (1 = off)',
+    )
     fft_kalman: FftKalmanConfig = section(FftKalmanConfig)
     ar: ArConfig = section(ArConfig)
     ar_short: ArShortConfig = section(ArShortConfig)
@@ -132,6 +189,7 @@ def default_config_path() -> Path:
     """``<share>/wave_bringup/config/default.yaml`` (installed) or the source-tree copy."""
     try:
         from ament_index_python.packages import get_package_share_directory
+
         p = Path(get_package_share_directory('wave_bringup')) / 'config' / 'default.yaml'
         if p.exists():
             return p
@@ -162,7 +220,9 @@ def _read_yaml(path: Path) -> dict[str, Any]:
     return data
 
 
-def load_config(path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> ExperimentConfig:
+def load_config(
+    path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
+) -> ExperimentConfig:
     """Defaults ← the user's YAML file ← ``overrides`` (nested mapping, e.g. from CLI flags)."""
     data = _read_yaml(default_config_path())
     if path is not None:
@@ -178,13 +238,17 @@ def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
     dt = 1.0 / cfg.run.control_rate_hz
     sub = cfg.world.physics_hz * dt
     if abs(sub - round(sub)) > 1e-9:
-        msg = (f'world.physics_hz ({cfg.world.physics_hz}) must be an integer multiple of '
-               f'run.control_rate_hz ({cfg.run.control_rate_hz})')
+        msg = (
+            f'world.physics_hz ({cfg.world.physics_hz}) must be an integer multiple of '
+            f'run.control_rate_hz ({cfg.run.control_rate_hz})'
+        )
         raise ExperimentError(msg)
     if cfg.predictor.horizon_s < cfg.actuator.delay_s + cfg.actuator.lag_s + cfg.sensor.delay_s:
-        msg = (f'predictor.horizon_s ({cfg.predictor.horizon_s}) is shorter than the lead time the '
-               f'controller needs (actuator delay + lag + sensor delay = '
-               f'{cfg.actuator.delay_s + cfg.actuator.lag_s + cfg.sensor.delay_s:.3f} s)')
+        msg = (
+            f'predictor.horizon_s ({cfg.predictor.horizon_s}) is shorter than the lead time the '
+            f'controller needs (actuator delay + lag + sensor delay = '
+            f'{cfg.actuator.delay_s + cfg.actuator.lag_s + cfg.sensor.delay_s:.3f} s)'
+        )
         raise ExperimentError(msg)
     if cfg.run.warmup_s >= cfg.run.duration_s:
         msg = f'run.warmup_s ({cfg.run.warmup_s}) must be shorter than run.duration_s ({cfg.run.duration_s})'

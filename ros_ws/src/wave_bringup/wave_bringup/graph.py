@@ -5,6 +5,7 @@ parameters. The orchestrator writes them to params files for one OS process per 
 in-process :class:`InProcessGraph` passes the same values as ``parameter_overrides`` to node
 objects sharing one ``Context`` and executor (tests, ``wavecomp bench --in-process``).
 """
+
 from __future__ import annotations
 
 import importlib
@@ -15,11 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from hinf_filter.design import filter_delay_s
-from wave_sim.sensor import ticks
+from wave_bringup.config import ExperimentConfig, config_hash
 from wave_sim.ship import DeckMotionModel
 from wavecomp_common.config import flatten
-
-from wave_bringup.config import ExperimentConfig, config_hash
 
 #: every predictor runs from one module; ``--predictor NAME`` picks it (same node name, same topics).
 PREDICTOR_MODULE = 'wave_predictor'
@@ -29,18 +28,19 @@ PREDICTOR_MODULE = 'wave_predictor'
 class NodeSpec:
     """One node of the graph."""
 
-    role: str                      # recorder, wave_sim, hinf_filter, predictor, stewart_controller
-    node_name: str                 # ROS node name
-    module: str                    # python module run as ``python -m module``
-    entry: str                     # function in ``module`` called as main (for -c launch)
+    role: str  # recorder, wave_sim, hinf_filter, predictor, stewart_controller
+    node_name: str  # ROS node name
+    module: str  # python module run as ``python -m module``
+    entry: str  # function in ``module`` called as main (for -c launch)
     params: dict[str, Any] = field(default_factory=dict)
     use_sim_time: bool = True
-    args: tuple[str, ...] = ()     # command-line arguments before --ros-args
+    args: tuple[str, ...] = ()  # command-line arguments before --ros-args
 
 
 def dominant_omega0(cfg: ExperimentConfig) -> float:
     """ω0 [rad/s] of the run's deck heave (peak of the response spectrum), for the H∞ design."""
     import math
+
     if cfg.run.scenario == 'step':
         return cfg.filter.design.omega0_rad_s
     model = DeckMotionModel(cfg.sea, cfg.ship, cfg.run.seed)
@@ -50,6 +50,7 @@ def dominant_omega0(cfg: ExperimentConfig) -> float:
 def filter_design(cfg: ExperimentConfig) -> Any:
     """The HinfConfig the filter node runs with (ω0 from the sea unless told otherwise)."""
     import dataclasses
+
     d = cfg.filter.design
     changes: dict[str, Any] = {'sample_dt_s': 1.0 / cfg.run.control_rate_hz}
     if cfg.filter.omega0_from_sea:
@@ -67,6 +68,7 @@ def lead_time_parts(cfg: ExperimentConfig) -> dict[str, float]:
     orchestrator states that rounding in the log, ``config.yaml`` and ``metrics.json``).
     """
     from wave_sim import actuator, sensor
+
     physics_dt = 1.0 / cfg.world.physics_hz
     fdelay = 0.0 if cfg.filter.bypass else float(filter_delay_s(filter_design(cfg)))
     return {
@@ -77,35 +79,63 @@ def lead_time_parts(cfg: ExperimentConfig) -> dict[str, float]:
     }
 
 
-def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str = 'run') -> list[NodeSpec]:
+def node_specs(
+    cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str = 'run'
+) -> list[NodeSpec]:
     """Nodes in start order (recorder first, simulator last). Stop in reverse order of data flow."""
     dt = 1.0 / cfg.run.control_rate_hz
     sim_params: dict[str, Any] = {
-        'sim.mode': cfg.run.mode, 'sim.control_rate_hz': cfg.run.control_rate_hz,
-        'sim.duration_s': cfg.run.duration_s, 'sim.seed': cfg.run.seed,
+        'sim.mode': cfg.run.mode,
+        'sim.control_rate_hz': cfg.run.control_rate_hz,
+        'sim.duration_s': cfg.run.duration_s,
+        'sim.seed': cfg.run.seed,
         'sim.deadline_timeout_s': cfg.run.deadline_timeout_s,
         'sim.first_tick_timeout_s': cfg.run.first_tick_timeout_s,
-        'sim.start_min_readers': 1 + int(cfg.run.record),          # the filter (+ the recorder)
+        'sim.start_min_readers': 1 + int(cfg.run.record),  # the filter (+ the recorder)
         'sim.scenario': cfg.run.scenario,
-        'sim.step_height_m': cfg.run.step_height_m, 'sim.step_time_s': cfg.run.step_time_s,
+        'sim.step_height_m': cfg.run.step_height_m,
+        'sim.step_time_s': cfg.run.step_time_s,
     }
-    for name in ('sea', 'ship', 'sensor', 'actuator', 'world', 'geometry', 'wave_platform', 'faults'):
+    for name in (
+        'sea',
+        'ship',
+        'sensor',
+        'actuator',
+        'world',
+        'geometry',
+        'wave_platform',
+        'faults',
+    ):
         sim_params.update(flatten(getattr(cfg, name), name + '.'))
 
-    filt = {'bypass': cfg.filter.bypass, 'gap_reset_s': cfg.filter.gap_reset_s,
-            'frozen_after_s': cfg.filter.frozen_after_s}
+    filt = {
+        'bypass': cfg.filter.bypass,
+        'gap_reset_s': cfg.filter.gap_reset_s,
+        'frozen_after_s': cfg.filter.frozen_after_s,
+    }
     filt.update(flatten(filter_design(cfg), 'design.'))
-    if cfg.faults.transport_active:     # issue 9: transport faults on the filter's output
+    if cfg.faults.transport_active:  # issue 9: transport faults on the filter's output
         from wave_sim.faults import fault_times
-        f = cfg.faults
-        filt.update({'fault.drop_probability': f.drop_probability, 'fault.delay_s': f.delay_s,
-                     'fault.start_s': fault_times(f, cfg.run.seed).transport,
-                     'fault.duration_s': f.transport_duration_s, 'fault.seed': cfg.run.seed + f.seed})
 
-    pred = {'horizon_s': cfg.predictor.horizon_s, 'path_dt_s': cfg.predictor.path_dt_s,
-            'gap_reset_s': cfg.predictor.gap_reset_s, 'coast_limit_s': cfg.predictor.coast_limit_s,
-            'fusion_alpha': cfg.predictor.fusion_alpha,
-            'sample_dt_s': dt}
+        f = cfg.faults
+        filt.update(
+            {
+                'fault.drop_probability': f.drop_probability,
+                'fault.delay_s': f.delay_s,
+                'fault.start_s': fault_times(f, cfg.run.seed).transport,
+                'fault.duration_s': f.transport_duration_s,
+                'fault.seed': cfg.run.seed + f.seed,
+            }
+        )
+
+    pred = {
+        'horizon_s': cfg.predictor.horizon_s,
+        'path_dt_s': cfg.predictor.path_dt_s,
+        'gap_reset_s': cfg.predictor.gap_reset_s,
+        'coast_limit_s': cfg.predictor.coast_limit_s,
+        'fusion_alpha': cfg.predictor.fusion_alpha,
+        'sample_dt_s': dt,
+    }
     pred.update(predictor_params(cfg))
     pred.update(band_limits(cfg))
 
@@ -119,20 +149,40 @@ def node_specs(cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str =
 
     specs = []
     if cfg.run.record:
-        rec = {'output_dir': str(run_dir) if run_dir else '.', 'bag_name': run_id,
-               'custom_data_json': json.dumps({'config_hash': config_hash(cfg),
-                                               'predictor': cfg.run.predictor,
-                                               'seed': str(cfg.run.seed),
-                                               'sea_state': cfg.sea.preset})}
+        rec = {
+            'output_dir': str(run_dir) if run_dir else '.',
+            'bag_name': run_id,
+            'custom_data_json': json.dumps(
+                {
+                    'config_hash': config_hash(cfg),
+                    'predictor': cfg.run.predictor,
+                    'seed': str(cfg.run.seed),
+                    'sea_state': cfg.sea.preset,
+                }
+            ),
+        }
         specs.append(NodeSpec('recorder', 'recorder', 'wave_bringup.recorder_node', 'main', rec))
     name = cfg.run.predictor
     specs += [
-        NodeSpec('stewart_controller', 'stewart_controller', 'stewart_controller.stewart_controller_node',
-                 'main', ctrl),
-        NodeSpec('predictor', 'wave_predictor', PREDICTOR_MODULE, f'{name}_main', pred,
-                 args=('--predictor', name)),
+        NodeSpec(
+            'stewart_controller',
+            'stewart_controller',
+            'stewart_controller.stewart_controller_node',
+            'main',
+            ctrl,
+        ),
+        NodeSpec(
+            'predictor',
+            'wave_predictor',
+            PREDICTOR_MODULE,
+            f'{name}_main',
+            pred,
+            args=('--predictor', name),
+        ),
         NodeSpec('hinf_filter', 'hinf_filter', 'hinf_filter.hinf_filter_node', 'main', filt),
-        NodeSpec('wave_sim', 'wave_sim', 'wave_sim.wave_sim_node', 'main', sim_params, use_sim_time=False),
+        NodeSpec(
+            'wave_sim', 'wave_sim', 'wave_sim.wave_sim_node', 'main', sim_params, use_sim_time=False
+        ),
     ]
     return specs
 
@@ -146,6 +196,7 @@ def band_limits(cfg: ExperimentConfig) -> dict[str, Any]:
     (the lines are the sensor's, not the filter's).
     """
     from hinf_filter.design import pass_band_max_hz
+
     section = getattr(cfg.predictor, cfg.run.predictor)
     if not hasattr(section, 'f_max_hz'):
         return {}
@@ -170,8 +221,13 @@ def predictor_params(cfg: ExperimentConfig) -> dict[str, Any]:
         out.update(flatten(cfg.ship, 'ship.'))
         out.update(flatten(cfg.wave_platform, 'wave_platform.'))
         out['world.physics_hz'] = cfg.world.physics_hz
-        out.update({'sim.scenario': cfg.run.scenario, 'sim.step_height_m': cfg.run.step_height_m,
-                    'sim.step_time_s': cfg.run.step_time_s})
+        out.update(
+            {
+                'sim.scenario': cfg.run.scenario,
+                'sim.step_height_m': cfg.run.step_height_m,
+                'sim.step_time_s': cfg.run.step_time_s,
+            }
+        )
         out['seed'] = cfg.run.seed
     return out
 
@@ -195,8 +251,9 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     return {t: n for t, n in links.items() if n}
 
 
-def missing_links(node: Any, cfg: ExperimentConfig, names: set[str],
-                  recorder_matched: set[str] | None) -> list[str]:
+def missing_links(
+    node: Any, cfg: ExperimentConfig, names: set[str], recorder_matched: set[str] | None
+) -> list[str]:
     """What is not up yet, seen from ``node``'s graph view: absent nodes, unmatched subscribers.
 
     ``recorder_matched``: topics whose recorder subscription has matched its publishers (from the
@@ -210,7 +267,11 @@ def missing_links(node: Any, cfg: ExperimentConfig, names: set[str],
     for topic, subs in required_subscribers(cfg).items():
         have = {i.node_name for i in node.get_subscriptions_info_by_topic(topic)}
         out += [f'{s} subscribed to {topic}' for s in sorted(subs - have)]
-        if 'recorder' in subs and topic != '/diagnostics' and topic not in (recorder_matched or set()):
+        if (
+            'recorder' in subs
+            and topic != '/diagnostics'
+            and topic not in (recorder_matched or set())
+        ):
             out.append(f'recorder matched on {topic}')
     return out
 
@@ -228,8 +289,14 @@ class InProcessGraph:
             sim = g.nodes['wave_sim']
     """
 
-    def __init__(self, cfg: ExperimentConfig, domain_id: int, run_dir: Path | None = None,
-                 multithreaded: bool = False, record: bool | None = None) -> None:
+    def __init__(
+        self,
+        cfg: ExperimentConfig,
+        domain_id: int,
+        run_dir: Path | None = None,
+        multithreaded: bool = False,
+        record: bool | None = None,
+    ) -> None:
         import dataclasses
 
         import rclpy
@@ -242,8 +309,11 @@ class InProcessGraph:
         self.cfg = cfg
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
-        self.executor = (MultiThreadedExecutor(num_threads=2, context=self.context) if multithreaded
-                         else SingleThreadedExecutor(context=self.context))
+        self.executor = (
+            MultiThreadedExecutor(num_threads=2, context=self.context)
+            if multithreaded
+            else SingleThreadedExecutor(context=self.context)
+        )
         self.nodes: dict[str, Any] = {}
         try:
             for spec in node_specs(cfg, run_dir):
@@ -263,11 +333,12 @@ class InProcessGraph:
         t0 = time.monotonic()
         # let discovery match every publisher/subscriber pair before the first tick
         from wave_bringup.orchestrator import SETTLE_S
+
         self._spin_until(self._matched, 30.0)
         end = time.monotonic() + SETTLE_S
         self._spin_until(lambda: time.monotonic() > end, None)
         self._spin_until(self._matched, 30.0)
-        self._spin_until(lambda: not sim.not_ready(), 30.0)     # the simulator's own matches
+        self._spin_until(lambda: not sim.not_ready(), 30.0)  # the simulator's own matches
         sim.start()
         self._spin_until(lambda: sim.finished, wall_timeout_s)
         wall = time.monotonic() - t0
@@ -280,7 +351,9 @@ class InProcessGraph:
     def _matched(self) -> bool:
         names = {n.get_name() for n in self.nodes.values()}
         rec = self.nodes.get('recorder')
-        matched = {t for t, n in rec.matched_publishers().items() if n > 0} if rec is not None else None
+        matched = (
+            {t for t, n in rec.matched_publishers().items() if n > 0} if rec is not None else None
+        )
         return not missing_links(self.nodes['wave_sim'], self.cfg, names, matched)
 
     def _spin_until(self, cond: Any, timeout_s: float | None) -> None:
@@ -293,6 +366,7 @@ class InProcessGraph:
 
     def close(self) -> None:
         import rclpy
+
         for role in STOP_ORDER:
             node = self.nodes.pop(role, None)
             if node is None:
@@ -318,11 +392,16 @@ def node_class(spec: NodeSpec) -> type:
         import functools
 
         from wave_predictor.nodes import PredictorNode
+
         return functools.partial(PredictorNode, spec.args[1])  # type: ignore[return-value]
     mod = importlib.import_module(spec.module)
     for obj in vars(mod).values():
-        if isinstance(obj, type) and obj.__module__ == mod.__name__ and hasattr(obj, 'get_logger') \
-                and obj.__name__.endswith('Node'):
+        if (
+            isinstance(obj, type)
+            and obj.__module__ == mod.__name__
+            and hasattr(obj, 'get_logger')
+            and obj.__name__.endswith('Node')
+        ):
             return obj
     msg = f'no Node subclass in {spec.module}'
     raise LookupError(msg)

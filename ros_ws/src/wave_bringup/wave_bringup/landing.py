@@ -25,6 +25,7 @@ needs T seconds of quiescence to descend and lash down); the default T = 0 count
 sample, i.e. the plain fraction of time inside (L1). Windows cut by the start or the end of the
 record are counted with their observed duration.
 """
+
 from __future__ import annotations
 
 import math
@@ -37,9 +38,11 @@ from numpy.typing import ArrayLike
 from wavecomp_common.config import ConfigError, param, validate
 
 #: where the default limits come from (shown in reports and docs/experiments.md)
-LIMITS_SOURCE = ('STANAG 4154-style helicopter-operation deck limits (roll 2.5 deg, pitch 1.5 deg, '
-                 'vertical velocity 1.0 m/s; sea-state statistics in the standard, applied here '
-                 'per sample)')
+LIMITS_SOURCE = (
+    'STANAG 4154-style helicopter-operation deck limits (roll 2.5 deg, pitch 1.5 deg, '
+    'vertical velocity 1.0 m/s; sea-state statistics in the standard, applied here '
+    'per sample)'
+)
 
 
 class LandingError(ConfigError):
@@ -52,9 +55,16 @@ class LandingLimits:
 
     roll_deg: float = param(2.5, 0.0, 90.0, 'deg', 'largest |roll| of the surface')
     pitch_deg: float = param(1.5, 0.0, 90.0, 'deg', 'largest |pitch| of the surface')
-    heave_rate_mps: float = param(1.0, 0.0, 20.0, 'm/s', 'largest |vertical velocity| of the surface')
-    min_quiescent_s: float = param(0.0, 0.0, 3600.0, 's',
-                                   'a window counts only if the limits hold this long (0 = every sample)')
+    heave_rate_mps: float = param(
+        1.0, 0.0, 20.0, 'm/s', 'largest |vertical velocity| of the surface'
+    )
+    min_quiescent_s: float = param(
+        0.0,
+        0.0,
+        3600.0,
+        's',
+        'a window counts only if the limits hold this long (0 = every sample)',
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -90,12 +100,17 @@ class LandingWindow(NamedTuple):
         """Plain dict; fractions as % if ``percent``."""
         k = 100.0 if percent else 1.0
         suffix = '_pct' if percent else ''
-        return {f'inside{suffix}': k * self.fraction, f'roll{suffix}': k * self.fraction_roll,
-                f'pitch{suffix}': k * self.fraction_pitch,
-                f'heave_rate{suffix}': k * self.fraction_heave_rate,
-                'total_s': self.total_s, 'time_inside_s': self.time_inside_s,
-                'n_windows': self.n_windows, 'longest_s': self.longest_s,
-                'mean_window_s': self.mean_window_s}
+        return {
+            f'inside{suffix}': k * self.fraction,
+            f'roll{suffix}': k * self.fraction_roll,
+            f'pitch{suffix}': k * self.fraction_pitch,
+            f'heave_rate{suffix}': k * self.fraction_heave_rate,
+            'total_s': self.total_s,
+            'time_inside_s': self.time_inside_s,
+            'n_windows': self.n_windows,
+            'longest_s': self.longest_s,
+            'mean_window_s': self.mean_window_s,
+        }
 
 
 def _times(t: ArrayLike) -> np.ndarray:
@@ -130,8 +145,9 @@ def heave_rate(t: ArrayLike, z: ArrayLike) -> np.ndarray:
     return np.gradient(zz, tt)
 
 
-def inside_limits(roll_rad: ArrayLike, pitch_rad: ArrayLike, heave_rate_mps: ArrayLike,
-                  limits: LandingLimits) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def inside_limits(
+    roll_rad: ArrayLike, pitch_rad: ArrayLike, heave_rate_mps: ArrayLike, limits: LandingLimits
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-sample flags (roll ok, pitch ok, heave rate ok) of (L1), each a bool array."""
     r = np.abs(np.asarray(roll_rad, dtype=float)) <= math.radians(limits.roll_deg)
     p = np.abs(np.asarray(pitch_rad, dtype=float)) <= math.radians(limits.pitch_deg)
@@ -161,8 +177,13 @@ def quiescent_mask(flags: ArrayLike, weights: ArrayLike, min_duration_s: float) 
     return out
 
 
-def landing_window(t: ArrayLike, z: ArrayLike, roll_rad: ArrayLike, pitch_rad: ArrayLike,
-                   limits: LandingLimits | None = None) -> LandingWindow:
+def landing_window(
+    t: ArrayLike,
+    z: ArrayLike,
+    roll_rad: ArrayLike,
+    pitch_rad: ArrayLike,
+    limits: LandingLimits | None = None,
+) -> LandingWindow:
     """Landing-window statistics of a surface from its recorded heave, roll and pitch.
 
     Args:
@@ -183,8 +204,13 @@ def landing_window(t: ArrayLike, z: ArrayLike, roll_rad: ArrayLike, pitch_rad: A
     return window_stats(r, p, v, w, limits.min_quiescent_s)
 
 
-def window_stats(roll_ok: np.ndarray, pitch_ok: np.ndarray, rate_ok: np.ndarray, weights: np.ndarray,
-                 min_quiescent_s: float = 0.0) -> LandingWindow:
+def window_stats(
+    roll_ok: np.ndarray,
+    pitch_ok: np.ndarray,
+    rate_ok: np.ndarray,
+    weights: np.ndarray,
+    min_quiescent_s: float = 0.0,
+) -> LandingWindow:
     """:class:`LandingWindow` of per-sample flags with time weights [s] (see module doc)."""
     w = np.asarray(weights, dtype=float)
     total = float(w.sum())
@@ -197,14 +223,24 @@ def window_stats(roll_ok: np.ndarray, pitch_ok: np.ndarray, rate_ok: np.ndarray,
 
     return LandingWindow(
         fraction=inside / total if total > 0 else float('nan'),
-        fraction_roll=frac(roll_ok), fraction_pitch=frac(pitch_ok), fraction_heave_rate=frac(rate_ok),
-        total_s=total, time_inside_s=inside, n_windows=int(dur.size),
+        fraction_roll=frac(roll_ok),
+        fraction_pitch=frac(pitch_ok),
+        fraction_heave_rate=frac(rate_ok),
+        total_s=total,
+        time_inside_s=inside,
+        n_windows=int(dur.size),
         longest_s=float(dur.max()) if dur.size else 0.0,
-        mean_window_s=float(dur.mean()) if dur.size else 0.0)
+        mean_window_s=float(dur.mean()) if dur.size else 0.0,
+    )
 
 
-def pose_landing_window(t: ArrayLike, pose: ArrayLike, limits: LandingLimits | None = None,
-                        t_start: float | None = None, z_ref: float = 0.0) -> LandingWindow:
+def pose_landing_window(
+    t: ArrayLike,
+    pose: ArrayLike,
+    limits: LandingLimits | None = None,
+    t_start: float | None = None,
+    z_ref: float = 0.0,
+) -> LandingWindow:
     """:func:`landing_window` of a recorded pose series ``pose`` (n, 6) [x, y, z, roll, pitch, yaw].
 
     ``t_start`` drops the samples before it (the warm-up); ``z_ref`` is subtracted from z (it does

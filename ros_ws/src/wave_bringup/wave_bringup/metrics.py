@@ -8,21 +8,29 @@ controller acted on: the Path pose at the lead time τ, compared with the true d
 ``t + τ − (sensor delay + filter delay)`` (a predictor forecasts its filtered input, which lags
 the true deck by those delays).
 """
+
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
-DOFS = (('heave', 2, 1.0, 'm'), ('roll', 3, 180.0 / math.pi, 'deg'), ('pitch', 4, 180.0 / math.pi, 'deg'))
+DOFS = (
+    ('heave', 2, 1.0, 'm'),
+    ('roll', 3, 180.0 / math.pi, 'deg'),
+    ('pitch', 4, 180.0 / math.pi, 'deg'),
+)
 
 
 def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if x.size else float('nan')
 
 
-def motion_metrics(s: Mapping[str, np.ndarray], warmup_s: float, pad_height_m: float) -> dict[str, Any]:
+def motion_metrics(
+    s: Mapping[str, np.ndarray], warmup_s: float, pad_height_m: float
+) -> dict[str, Any]:
     """RMS of deck and platform heave/roll/pitch after warm-up, and the reduction in %."""
     mt = s['true_t'] >= warmup_s
     mp = s['plat_t'] >= warmup_s
@@ -42,8 +50,9 @@ def motion_metrics(s: Mapping[str, np.ndarray], warmup_s: float, pad_height_m: f
     return out
 
 
-def prediction_metrics(s: Mapping[str, np.ndarray], warmup_s: float, lead_s: float,
-                       input_delay_s: float) -> dict[str, Any]:
+def prediction_metrics(
+    s: Mapping[str, np.ndarray], warmup_s: float, lead_s: float, input_delay_s: float
+) -> dict[str, Any]:
     """RMSE / NRMSE of the Path pose at the lead time τ against the true deck (see module doc)."""
     if s['pred'].size == 0 or s['pred_dt'].size == 0:
         return {'lead_time_s': lead_s, 'rmse': {}, 'nrmse': {}}
@@ -65,8 +74,13 @@ def prediction_metrics(s: Mapping[str, np.ndarray], warmup_s: float, lead_s: flo
     return out
 
 
-def leg_metrics(s: Mapping[str, np.ndarray], geometry: Any, control_dt_s: float,
-                sim_stats: Mapping[str, Any] | None = None, physics_dt_s: float | None = None) -> dict[str, Any]:
+def leg_metrics(
+    s: Mapping[str, np.ndarray],
+    geometry: Any,
+    control_dt_s: float,
+    sim_stats: Mapping[str, Any] | None = None,
+    physics_dt_s: float | None = None,
+) -> dict[str, Any]:
     """Leg commands against the limits (counted on every recorded command) and saturation time."""
     pos, t = s['cmd_pos'], s['cmd_t']
     out: dict[str, Any] = {'commands': int(len(t))}
@@ -85,9 +99,11 @@ def leg_metrics(s: Mapping[str, np.ndarray], geometry: Any, control_dt_s: float,
             accel[2:] = np.abs(a) > geometry.leg_accel_max_mps2 * (1 + 1e-6) + 1e-6
     bad = stroke | speed | accel
     out['commands_out_of_limits'] = int(np.any(bad, axis=1).sum())
-    out['out_of_limits_by_kind'] = {'stroke': int(stroke.any(axis=1).sum()),
-                                    'speed': int(speed.any(axis=1).sum()),
-                                    'accel': int(accel.any(axis=1).sum())}
+    out['out_of_limits_by_kind'] = {
+        'stroke': int(stroke.any(axis=1).sum()),
+        'speed': int(speed.any(axis=1).sum()),
+        'accel': int(accel.any(axis=1).sum()),
+    }
     margin = 1e-4
     at_limit = (pos <= geometry.leg_min_m + margin) | (pos >= geometry.leg_max_m - margin)
     out['stroke_limit_time_pct'] = 100.0 * float(np.any(at_limit, axis=1).mean())
@@ -98,19 +114,31 @@ def leg_metrics(s: Mapping[str, np.ndarray], geometry: Any, control_dt_s: float,
     return out
 
 
-def compute_metrics(s: Mapping[str, np.ndarray], cfg: Any, lead_parts: Mapping[str, float],
-                    sim_stats: Mapping[str, Any] | None = None, wall_time_s: float | None = None) -> dict[str, Any]:
+def compute_metrics(
+    s: Mapping[str, np.ndarray],
+    cfg: Any,
+    lead_parts: Mapping[str, float],
+    sim_stats: Mapping[str, Any] | None = None,
+    wall_time_s: float | None = None,
+) -> dict[str, Any]:
     """Every metric of a run (the content of metrics.json)."""
     lead = float(sum(lead_parts.values()))
-    input_delay = float(lead_parts.get('sensor_delay_s', 0.0) + lead_parts.get('filter_delay_s', 0.0))
+    input_delay = float(
+        lead_parts.get('sensor_delay_s', 0.0) + lead_parts.get('filter_delay_s', 0.0)
+    )
     m: dict[str, Any] = {
-        'predictor': cfg.run.predictor, 'sea_state': cfg.sea.preset, 'seed': cfg.run.seed,
-        'duration_s': cfg.run.duration_s, 'warmup_s': cfg.run.warmup_s, 'mode': cfg.run.mode,
+        'predictor': cfg.run.predictor,
+        'sea_state': cfg.sea.preset,
+        'seed': cfg.run.seed,
+        'duration_s': cfg.run.duration_s,
+        'warmup_s': cfg.run.warmup_s,
+        'mode': cfg.run.mode,
     }
     m.update(motion_metrics(s, cfg.run.warmup_s, cfg.controller.pad_height_m))
     m['prediction'] = prediction_metrics(s, cfg.run.warmup_s, lead, input_delay)
-    m['legs'] = leg_metrics(s, cfg.geometry, 1.0 / cfg.run.control_rate_hz, sim_stats,
-                            1.0 / cfg.world.physics_hz)
+    m['legs'] = leg_metrics(
+        s, cfg.geometry, 1.0 / cfg.run.control_rate_hz, sim_stats, 1.0 / cfg.world.physics_hz
+    )
     stats = dict(sim_stats or {})
     m['deadline_misses'] = int(stats.get('deadline_misses', 0))
     m['sim_stats'] = stats
@@ -122,20 +150,30 @@ def compute_metrics(s: Mapping[str, np.ndarray], cfg: Any, lead_parts: Mapping[s
 
 def format_table(m: Mapping[str, Any]) -> str:
     """The metrics table printed at the end of a run."""
-    rows = [f"run: predictor={m['predictor']} sea={m['sea_state']} seed={m['seed']} "
-            f"duration={m['duration_s']:g}s (metrics after {m['warmup_s']:g}s) mode={m['mode']}",
-            f"{'DOF':<8}{'deck RMS':>14}{'platform RMS':>16}{'reduction':>12}{'pred. RMSE':>14}"]
+    rows = [
+        f"run: predictor={m['predictor']} sea={m['sea_state']} seed={m['seed']} "
+        f"duration={m['duration_s']:g}s (metrics after {m['warmup_s']:g}s) mode={m['mode']}",
+        f"{'DOF':<8}{'deck RMS':>14}{'platform RMS':>16}{'reduction':>12}{'pred. RMSE':>14}",
+    ]
     for name, _i, _s, unit in DOFS:
         key = f'{name}_{unit}'
         pr = m['prediction']['rmse'].get(key, float('nan'))
-        rows.append(f"{name:<8}{m['deck_rms'][key]:>10.4f} {unit:<3}{m['platform_rms'][key]:>12.4f} {unit:<3}"
-                    f"{m['reduction_pct'][name]:>10.1f} %{pr:>10.4f} {unit}")
+        rows.append(
+            f"{name:<8}{m['deck_rms'][key]:>10.4f} {unit:<3}{m['platform_rms'][key]:>12.4f} {unit:<3}"
+            f"{m['reduction_pct'][name]:>10.1f} %{pr:>10.4f} {unit}"
+        )
     legs = m['legs']
-    rows.append(f"prediction horizon (controller lead time): {m['prediction']['lead_time_s'] * 1e3:.0f} ms")
-    rows.append(f"leg commands: {legs['commands']}, out of limits: {legs['commands_out_of_limits']}, "
-                f"at stroke limit: {legs.get('stroke_limit_time_pct', 0.0):.2f} % of ticks, "
-                f"actuator saturation: {legs.get('actuator_saturation_time_s', 0.0):.2f} s")
+    rows.append(
+        f"prediction horizon (controller lead time): {m['prediction']['lead_time_s'] * 1e3:.0f} ms"
+    )
+    rows.append(
+        f"leg commands: {legs['commands']}, out of limits: {legs['commands_out_of_limits']}, "
+        f"at stroke limit: {legs.get('stroke_limit_time_pct', 0.0):.2f} % of ticks, "
+        f"actuator saturation: {legs.get('actuator_saturation_time_s', 0.0):.2f} s"
+    )
     rows.append(f"deadline misses: {m['deadline_misses']}")
     if 'wall_time_s' in m:
-        rows.append(f"wall time: {m['wall_time_s']:.1f} s, real-time factor: {m['real_time_factor']:.1f}x")
+        rows.append(
+            f"wall time: {m['wall_time_s']:.1f} s, real-time factor: {m['real_time_factor']:.1f}x"
+        )
     return '\n'.join(rows)

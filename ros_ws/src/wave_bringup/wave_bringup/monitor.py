@@ -1,4 +1,5 @@
 """The orchestrator's own ROS node: sees the graph, starts the simulator, follows the run."""
+
 from __future__ import annotations
 
 import time
@@ -49,8 +50,11 @@ class GraphMonitor:
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
             values = {kv.key: _parse(kv.value) for kv in st.values}
-            self.node_status[st.name] = {'level': st.level[0] if isinstance(st.level, bytes) else st.level,
-                                         'message': st.message, **values}
+            self.node_status[st.name] = {
+                'level': st.level[0] if isinstance(st.level, bytes) else st.level,
+                'message': st.message,
+                **values,
+            }
             if st.name.endswith('/recorder'):
                 self.recorder_matched = set(filter(None, str(values.get('matched', '')).split(',')))
             if st.name.endswith('wave_sim'):
@@ -68,6 +72,7 @@ class GraphMonitor:
     def missing(self, cfg: Any, names: set[str]) -> list[str]:
         """What is not up yet: absent nodes, unmatched subscriptions, the start service."""
         from wave_bringup.graph import missing_links
+
         out = missing_links(self.node, cfg, names, self.recorder_matched)
         if not out and not self._start.service_is_ready():
             out.append('service /wave_sim/start')

@@ -15,6 +15,7 @@ Life of a run (``wavecomp run``):
 5. nodes are stopped in data-flow order with SIGINT, then SIGTERM, then SIGKILL; exit codes are
    collected; the metrics are computed from the bag and written to ``metrics.json``.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -26,14 +27,13 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any, IO
+from typing import IO, Any
 
 import yaml
 
-from wavecomp_common.domain import DomainLease, lease_domain
-
 from wave_bringup.config import ExperimentConfig, config_dict, config_hash
 from wave_bringup.graph import STOP_ORDER, NodeSpec, lead_time_parts, node_specs
+from wavecomp_common.domain import DomainLease, lease_domain
 
 #: wall time the graph must stay complete before the first tick [s] (DDS matching, see _wait_graph)
 SETTLE_S = 1.0
@@ -111,15 +111,27 @@ def lead_time_budget(cfg: ExperimentConfig) -> dict[str, Any]:
     (``_resolved.lead_time``), ``metrics.json`` (``lead_time``) and the log at start.
     """
     applied = lead_time_parts(cfg)
-    configured = {'actuator_delay_s': cfg.actuator.delay_s, 'actuator_lag_s': cfg.actuator.lag_s,
-                  'sensor_delay_s': cfg.sensor.delay_s, 'filter_delay_s': applied['filter_delay_s']}
+    configured = {
+        'actuator_delay_s': cfg.actuator.delay_s,
+        'actuator_lag_s': cfg.actuator.lag_s,
+        'sensor_delay_s': cfg.sensor.delay_s,
+        'filter_delay_s': applied['filter_delay_s'],
+    }
     step_ms = 1e3 / cfg.world.physics_hz
     how = {
-        'actuator_delay_s': ('actuator.delay_s', f'in whole physics steps of {step_ms:g} ms '
-                             f'({round(applied["actuator_delay_s"] * cfg.world.physics_hz)} steps)'),
-        'actuator_lag_s': ('actuator.lag_s', 'exactly (first-order lag solved over each physics step)'),
-        'sensor_delay_s': ('sensor.delay_s', f'exactly (the true deck interpolated between {step_ms:g} ms '
-                           'physics samples)'),
+        'actuator_delay_s': (
+            'actuator.delay_s',
+            f'in whole physics steps of {step_ms:g} ms '
+            f'({round(applied["actuator_delay_s"] * cfg.world.physics_hz)} steps)',
+        ),
+        'actuator_lag_s': (
+            'actuator.lag_s',
+            'exactly (first-order lag solved over each physics step)',
+        ),
+        'sensor_delay_s': (
+            'sensor.delay_s',
+            f'exactly (the true deck interpolated between {step_ms:g} ms physics samples)',
+        ),
         'filter_delay_s': ('filter delay', 'from the filter design (0 when bypassed)'),
     }
     notes = []
@@ -127,9 +139,13 @@ def lead_time_budget(cfg: ExperimentConfig) -> dict[str, Any]:
         diff = applied[key] - configured[key]
         line = f'{name} {configured[key]:.6g} s applied as {applied[key]:.6g} s, {text}'
         notes.append(line + (f': rounded by {diff * 1e3:+.4g} ms' if abs(diff) > 1e-12 else ''))
-    return {'configured_s': configured, 'applied_s': applied,
-            'rounded': sorted(k for k in applied if abs(applied[k] - configured[k]) > 1e-12),
-            'lead_time_s': sum(applied.values()), 'notes': notes}
+    return {
+        'configured_s': configured,
+        'applied_s': applied,
+        'rounded': sorted(k for k in applied if abs(applied[k] - configured[k]) > 1e-12),
+        'lead_time_s': sum(applied.values()),
+        'notes': notes,
+    }
 
 
 def _params_file(path: Path, node_name: str, spec: NodeSpec) -> None:
@@ -141,11 +157,17 @@ def _params_file(path: Path, node_name: str, spec: NodeSpec) -> None:
 class Orchestrator:
     """Starts, monitors and stops the node graph of one run."""
 
-    def __init__(self, cfg: ExperimentConfig, out_dir: Path, run_id: str | None = None,
-                 domain: DomainLease | None = None, progress: bool = True,
-                 extra_env: dict[str, str] | None = None,
-                 launch_prefix: dict[str, list[str]] | None = None) -> None:
-        self.launch_prefix = check_launch_prefix(launch_prefix or {})   # before leasing a domain
+    def __init__(
+        self,
+        cfg: ExperimentConfig,
+        out_dir: Path,
+        run_id: str | None = None,
+        domain: DomainLease | None = None,
+        progress: bool = True,
+        extra_env: dict[str, str] | None = None,
+        launch_prefix: dict[str, list[str]] | None = None,
+    ) -> None:
+        self.launch_prefix = check_launch_prefix(launch_prefix or {})  # before leasing a domain
         self.cfg = cfg
         self.run_id = run_id or make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
@@ -164,9 +186,13 @@ class Orchestrator:
         (self.run_dir / 'params').mkdir(exist_ok=True)
         resolved = config_dict(self.cfg)
         budget = lead_time_budget(self.cfg)
-        resolved['_resolved'] = {'run_id': self.run_id, 'config_hash': config_hash(self.cfg),
-                                 'ros_domain_id': self.domain.domain_id,
-                                 'lead_time_parts_s': budget['applied_s'], 'lead_time': budget}
+        resolved['_resolved'] = {
+            'run_id': self.run_id,
+            'config_hash': config_hash(self.cfg),
+            'ros_domain_id': self.domain.domain_id,
+            'lead_time_parts_s': budget['applied_s'],
+            'lead_time': budget,
+        }
         (self.run_dir / 'config.yaml').write_text(yaml.safe_dump(resolved, sort_keys=False))
         specs = node_specs(self.cfg, self.run_dir, self.run_id)
         for spec in specs:
@@ -178,12 +204,26 @@ class Orchestrator:
         log_file = open(log_path, 'ab')  # noqa: SIM115 - closed in stop()
         # a launch prefix (ROS launch's ``launch-prefix``) must exec the command in the same process
         # (``ip netns exec NS``, ``taskset -c 1``, ``nice``), so the pid signalled is the node's
-        cmd = [*self.launch_prefix.get(spec.role, []), sys.executable, '-m', spec.module, *spec.args,
-               '--ros-args', '--params-file', str(self.run_dir / 'params' / f'{spec.role}.yaml')]
+        cmd = [
+            *self.launch_prefix.get(spec.role, []),
+            sys.executable,
+            '-m',
+            spec.module,
+            *spec.args,
+            '--ros-args',
+            '--params-file',
+            str(self.run_dir / 'params' / f'{spec.role}.yaml'),
+        ]
         env = ros_env(self.domain.domain_id)
         env.update(self.extra_env)
-        proc = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, env=env,
-                                stdin=subprocess.DEVNULL, start_new_session=True)
+        proc = subprocess.Popen(
+            cmd,
+            stdout=log_file,
+            stderr=subprocess.STDOUT,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         np_ = NodeProcess(spec, proc, log_path, log_file)
         self.procs[spec.role] = np_
         return np_
@@ -192,6 +232,7 @@ class Orchestrator:
     def run(self) -> dict[str, Any]:
         """Run the experiment end to end; returns the result summary (also in metrics.json)."""
         from wave_bringup.monitor import GraphMonitor
+
         specs = self.prepare()
         t_wall0 = time.monotonic()
         monitor = GraphMonitor(self.domain.domain_id)
@@ -231,14 +272,25 @@ class Orchestrator:
         if not run.restart_dead_nodes or role not in RESTARTABLE or len(done) >= run.max_restarts:
             return False
         p.log_file.close()
-        entry = {'role': role, 'exit_code': code, 'sim_time_s': sim_time_s, 'detected_monotonic': time.monotonic()}
+        entry = {
+            'role': role,
+            'exit_code': code,
+            'sim_time_s': sim_time_s,
+            'detected_monotonic': time.monotonic(),
+        }
         self.result.setdefault('restarts', []).append(entry)
         with open(p.log_path, 'ab') as f:
-            f.write(f'--- wavecomp: {role} died with exit code {code} at sim time {sim_time_s:.2f} s; '
-                    f'restart {len(done) + 1} of at most {run.max_restarts}\n'.encode())
+            f.write(
+                f'--- wavecomp: {role} died with exit code {code} at sim time {sim_time_s:.2f} s; '
+                f'restart {len(done) + 1} of at most {run.max_restarts}\n'.encode()
+            )
         if self.progress:
-            print(f'wavecomp: {role} died with exit code {code} at t={sim_time_s:.2f} s: restarting '
-                  f'({len(done) + 1}/{run.max_restarts})', file=sys.stderr, flush=True)
+            print(
+                f'wavecomp: {role} died with exit code {code} at t={sim_time_s:.2f} s: restarting '
+                f'({len(done) + 1}/{run.max_restarts})',
+                file=sys.stderr,
+                flush=True,
+            )
         self.start_node(p.spec)
         return True
 
@@ -272,12 +324,18 @@ class Orchestrator:
         if not f.kill_role or 'fault_injected' in self.result or f.kill_role not in self.procs:
             return
         from wave_sim.faults import fault_times
+
         at_s = fault_times(f, self.cfg.run.seed).kill
         if sim_time_s < at_s:
             return
         os.kill(self.procs[f.kill_role].proc.pid, signal.SIGKILL)
-        self.result['fault_injected'] = {'kind': 'SIGKILL', 'role': f.kill_role, 'kill_at_s': at_s,
-                                         'sim_time_s': sim_time_s, 'monotonic': time.monotonic()}
+        self.result['fault_injected'] = {
+            'kind': 'SIGKILL',
+            'role': f.kill_role,
+            'kill_at_s': at_s,
+            'sim_time_s': sim_time_s,
+            'monotonic': time.monotonic(),
+        }
 
     def _sample_usage(self, sim_time_s: float) -> None:
         """Append one row per node to ``usage.csv``: wall and sim time, CPU time, RSS now and peak."""
@@ -288,8 +346,10 @@ class Orchestrator:
             if new:
                 f.write('wall_s,sim_s,role,cpu_s,rss_mib,peak_rss_mib\n')
             for role, u in self.process_usage().items():
-                f.write(f'{wall:.3f},{sim_time_s:.3f},{role},{u["cpu_s"]:.3f},{u["rss_mib"]:.2f},'
-                        f'{u["peak_rss_mib"]:.2f}\n')
+                f.write(
+                    f'{wall:.3f},{sim_time_s:.3f},{role},{u["cpu_s"]:.3f},{u["rss_mib"]:.2f},'
+                    f'{u["peak_rss_mib"]:.2f}\n'
+                )
 
     def _follow(self, monitor: Any) -> None:
         duration = self.cfg.run.duration_s
@@ -301,7 +361,7 @@ class Orchestrator:
             while not monitor.finished:
                 self._check_alive(monitor.sim_time_s)
                 self._inject_kill(monitor.sim_time_s)
-                if time.monotonic() >= next_usage:       # memory/CPU timeline (long-run checks)
+                if time.monotonic() >= next_usage:  # memory/CPU timeline (long-run checks)
                     self._sample_usage(monitor.sim_time_s)
                     next_usage = time.monotonic() + USAGE_PERIOD_S
                 monitor.spin(0.1)
@@ -324,10 +384,16 @@ class Orchestrator:
                 status = Path(f'/proc/{p.proc.pid}/status').read_text()
             except OSError:
                 continue
-            kib = {line.split(':')[0]: int(line.split()[1]) for line in status.splitlines()
-                   if line.startswith(('VmHWM:', 'VmRSS:'))}
-            out[role] = {'cpu_s': (int(stat[11]) + int(stat[12])) / tick,
-                         'rss_mib': kib.get('VmRSS', 0) / 1024.0, 'peak_rss_mib': kib.get('VmHWM', 0) / 1024.0}
+            kib = {
+                line.split(':')[0]: int(line.split()[1])
+                for line in status.splitlines()
+                if line.startswith(('VmHWM:', 'VmRSS:'))
+            }
+            out[role] = {
+                'cpu_s': (int(stat[11]) + int(stat[12])) / tick,
+                'rss_mib': kib.get('VmRSS', 0) / 1024.0,
+                'peak_rss_mib': kib.get('VmHWM', 0) / 1024.0,
+            }
         return out
 
     def stop(self) -> None:
@@ -348,8 +414,13 @@ class Orchestrator:
             p.returncode = p.proc.poll()
             p.log_file.close()
         rec = self.procs.get('recorder')
-        if rec is not None and rec.returncode not in (0, None) and not self.result.get('recorder_killed'):
+        if (
+            rec is not None
+            and rec.returncode not in (0, None)
+            and not self.result.get('recorder_killed')
+        ):
             from wave_bringup.bag.reader import needs_recovery
+
             try:
                 self.result['recorder_killed'] = needs_recovery(self.run_dir)
             except Exception:  # noqa: BLE001 - no bag at all: nothing to recover either way
@@ -379,10 +450,15 @@ def _progress(total: float, enabled: bool) -> Any:
     if not enabled:
         return None
     from tqdm import tqdm
-    return tqdm(total=total, desc='run', mininterval=1.0, file=sys.stderr,
-                bar_format='{l_bar}{bar}| {n:.0f}/{total:.0f} s sim [{elapsed}<{remaining}]')
+
+    return tqdm(
+        total=total,
+        desc='run',
+        mininterval=1.0,
+        file=sys.stderr,
+        bar_format='{l_bar}{bar}| {n:.0f}/{total:.0f} s sim [{elapsed}<{remaining}]',
+    )
 
 
 def save_json(path: Path, data: Any) -> None:
     path.write_text(json.dumps(data, indent=2, sort_keys=True, default=float))
-

@@ -36,6 +36,7 @@ which nothing published is lost) and ``unmatched``; it is published every
 in-process. (A publisher's ``get_subscription_count() > 0`` is the other side of discovery; the
 subscription may match a few ms later and drop what comes before.)
 """
+
 from __future__ import annotations
 
 import json
@@ -45,10 +46,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
-from rcl_interfaces.msg import ParameterDescriptor
 
 from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.msgdefs import message_class
@@ -68,13 +69,19 @@ class RecorderConfig:
     output_dir: str = param('.', doc='bag directory (created; e.g. runs/<run_id>)')
     bag_name: str = param('', doc='storage file stem: <bag_name>_0.mcap (default: directory name)')
     discovery_period_s: float = param(0.2, 0.01, 60.0, 's', 'wall-clock period of topic discovery')
-    include_hidden: bool = param(False, doc='also record hidden topics (a name part starting with _)')
+    include_hidden: bool = param(
+        False, doc='also record hidden topics (a name part starting with _)'
+    )
     custom_data_json: str = param('', doc='JSON object stored in metadata custom_data')
-    max_cache: int = param(1000, 1, 1_000_000, 'messages', 'subscription depth (keep-last) per topic')
-    chunk_size_bytes: int = param(DEFAULT_CHUNK_SIZE, 1024, 1 << 30, 'B',
-                                  'uncompressed size after which a chunk is written')
-    flush_period_s: float = param(1.0, 0.0, 60.0, 's',
-                                  'wall-clock age after which an open chunk is written')
+    max_cache: int = param(
+        1000, 1, 1_000_000, 'messages', 'subscription depth (keep-last) per topic'
+    )
+    chunk_size_bytes: int = param(
+        DEFAULT_CHUNK_SIZE, 1024, 1 << 30, 'B', 'uncompressed size after which a chunk is written'
+    )
+    flush_period_s: float = param(
+        1.0, 0.0, 60.0, 's', 'wall-clock age after which an open chunk is written'
+    )
     diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'wall-clock period of /diagnostics')
 
     def __post_init__(self) -> None:
@@ -113,9 +120,13 @@ class RecorderNode(Node):
         custom = custom_data_from_json(self.cfg.custom_data_json)
         out = Path(self.cfg.output_dir)
         try:
-            self.writer = BagWriter(out, self.cfg.bag_name or None,
-                                    chunk_size=self.cfg.chunk_size_bytes,
-                                    flush_period_s=self.cfg.flush_period_s, custom_data=custom)
+            self.writer = BagWriter(
+                out,
+                self.cfg.bag_name or None,
+                chunk_size=self.cfg.chunk_size_bytes,
+                flush_period_s=self.cfg.flush_period_s,
+                custom_data=custom,
+            )
         except BagError as exc:
             raise ConfigError(f'output_dir: {exc}') from None
         self._subs: dict[str, Any] = {}
@@ -129,19 +140,27 @@ class RecorderNode(Node):
         self._own_name = self.get_fully_qualified_name()
         self._own_marker = self._own_name.encode()
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._discovery_timer = self.create_timer(self.cfg.discovery_period_s, self.discover,
-                                                  clock=wall)
-        self._flush_timer = self.create_timer(max(0.05, min(self.cfg.flush_period_s, 1.0) / 2),
-                                              self.writer.flush_if_due, clock=wall)
-        self._diag_timer = self.create_timer(self.cfg.diagnostics_period_s,
-                                             self.publish_diagnostics, clock=wall)
+        self._discovery_timer = self.create_timer(
+            self.cfg.discovery_period_s, self.discover, clock=wall
+        )
+        self._flush_timer = self.create_timer(
+            max(0.05, min(self.cfg.flush_period_s, 1.0) / 2), self.writer.flush_if_due, clock=wall
+        )
+        self._diag_timer = self.create_timer(
+            self.cfg.diagnostics_period_s, self.publish_diagnostics, clock=wall
+        )
         self.get_logger().info(f'recording to {self.writer.path}')
         self.discover()
 
     def _string_list(self, name: str, doc: str) -> tuple[str, ...]:
         # dynamically typed: an empty list override arrives as a (byte) array of no type
-        p = self.declare_parameter(name, None, ParameterDescriptor(
-            name=name, description=f'{doc}; a list of topic names', dynamic_typing=True))
+        p = self.declare_parameter(
+            name,
+            None,
+            ParameterDescriptor(
+                name=name, description=f'{doc}; a list of topic names', dynamic_typing=True
+            ),
+        )
         value = p.value if p.value is not None else []
         if isinstance(value, str) or not all(isinstance(v, str) for v in value):
             raise ConfigError(f'{name}: expected a list of topic names, got {value!r}')
@@ -172,7 +191,7 @@ class RecorderNode(Node):
                 continue  # subscribers only: wait for a publisher to learn the offered QoS
             self._subscribe(topic, types[0], infos)
         matched = frozenset(t for t, n in self.matched_publishers().items() if n > 0)
-        if matched != self._matched:   # tell a waiting orchestrator at once
+        if matched != self._matched:  # tell a waiting orchestrator at once
             self._matched = matched
             self.publish_diagnostics()
 
@@ -188,7 +207,9 @@ class RecorderNode(Node):
             return
         profiles = [qos_to_dict(i.qos_profile) for i in infos]
         hashes = [str(i.topic_type_hash) for i in infos]
-        digest = next((h for h in hashes if h.startswith('RIHS')), '') or installed_type_hash(type_name)
+        digest = next((h for h in hashes if h.startswith('RIHS')), '') or installed_type_hash(
+            type_name
+        )
         try:
             self.writer.add_topic(topic, type_name, profiles, digest)
         except BagError as exc:
@@ -198,10 +219,12 @@ class RecorderNode(Node):
         self._types[topic] = type_name
         self._last_log[topic] = 0
         self._subs[topic] = self.create_subscription(
-            cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True)
+            cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True
+        )
         self.get_logger().info(
             f'subscribed {topic} [{type_name}] {qos.reliability.name.lower()}/'
-            f'{qos.durability.name.lower()} depth {qos.depth} ({len(infos)} publisher(s))')
+            f'{qos.durability.name.lower()} depth {qos.depth} ({len(infos)} publisher(s))'
+        )
 
     # -- recording -----------------------------------------------------------------------------
 
@@ -226,6 +249,7 @@ class RecorderNode(Node):
             return False
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.serialization import deserialize_message
+
         status = deserialize_message(data, DiagnosticArray).status
         return bool(status) and all(st.name == self._own_name for st in status)
 
@@ -252,11 +276,14 @@ class RecorderNode(Node):
         counts = self.writer.message_counts
         matched = self.matched_publishers()
         values: dict[str, object] = {
-            'bag': str(self.writer.directory), 'subscribed_topics': len(self._subs),
+            'bag': str(self.writer.directory),
+            'subscribed_topics': len(self._subs),
             'subscribed': ','.join(sorted(self._subs)),
             'matched': ','.join(sorted(t for t, n in matched.items() if n > 0)),
             'unmatched': ','.join(sorted(t for t, n in matched.items() if n == 0)),
-            'messages': sum(counts.values()), 'write_errors': self.write_errors}
+            'messages': sum(counts.values()),
+            'write_errors': self.write_errors,
+        }
         values.update({f'count {t}': n for t, n in sorted(counts.items())})
         level = 1 if self.write_errors else 0
         self._diag.publish(values, level=level, message='write errors' if level else 'recording')
@@ -267,8 +294,10 @@ class RecorderNode(Node):
             return self.writer.directory
         self._closed = True
         path = self.writer.close()
-        text = (f'bag closed: {self.writer.path} ({self.writer.message_count} messages, '
-                f'{len(self._subs)} topics)')
+        text = (
+            f'bag closed: {self.writer.path} ({self.writer.message_count} messages, '
+            f'{len(self._subs)} topics)'
+        )
         if self.context.ok():
             self.get_logger().info(text)
         else:  # after SIGINT/SIGTERM the context (and /rosout) is gone
@@ -279,6 +308,7 @@ class RecorderNode(Node):
 def main(args: list[str] | None = None) -> int:
     """``recorder_node [--ros-args -p output_dir:=... -p bag_name:=...]``; SIGINT/SIGTERM close."""
     from rclpy._rclpy_pybind11 import RCLError
+
     # rclpy's SIGINT handler shuts the context down (spin returns, run_node closes the bag) and
     # then calls Python's handler, whose KeyboardInterrupt could land in the middle of a write:
     # let Python's part do nothing.

@@ -4,6 +4,7 @@
 caches them in ``series.npz`` beside the bag (delete it and it is rebuilt from the bag).
 Times are header stamps in seconds of sim time; angles in radians; lengths in metres.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -43,13 +44,44 @@ def decode_bag(bag: Path) -> dict[str, np.ndarray]:
     """Decode the contract topics of ``bag`` into arrays (see module docstring)."""
     from mcap_ros2.reader import read_ros2_messages
 
-    acc: dict[str, list[Any]] = {k: [] for k in (
-        'true_t', 'true', 'meas_t', 'meas', 'filt_t', 'filt', 'plat_t', 'plat', 'elev_t', 'elev',
-        'pred_t', 'pred', 'pred_dt', 'cmd_t', 'cmd_pos', 'cmd_vel', 'js_t', 'js_pos', 'js_vel', 'js_eff')}
-    pose_topics = {'/deck/pose_true': 'true', '/deck/pose_measured': 'meas',
-                   '/deck/pose_filtered': 'filt', '/platform/pose': 'plat'}
-    wanted = [*pose_topics, '/wave/elevation', '/deck/pose_predicted', '/stewart/leg_command',
-              '/stewart/joint_states']
+    acc: dict[str, list[Any]] = {
+        k: []
+        for k in (
+            'true_t',
+            'true',
+            'meas_t',
+            'meas',
+            'filt_t',
+            'filt',
+            'plat_t',
+            'plat',
+            'elev_t',
+            'elev',
+            'pred_t',
+            'pred',
+            'pred_dt',
+            'cmd_t',
+            'cmd_pos',
+            'cmd_vel',
+            'js_t',
+            'js_pos',
+            'js_vel',
+            'js_eff',
+        )
+    }
+    pose_topics = {
+        '/deck/pose_true': 'true',
+        '/deck/pose_measured': 'meas',
+        '/deck/pose_filtered': 'filt',
+        '/platform/pose': 'plat',
+    }
+    wanted = [
+        *pose_topics,
+        '/wave/elevation',
+        '/deck/pose_predicted',
+        '/stewart/leg_command',
+        '/stewart/joint_states',
+    ]
     for m in read_ros2_messages(str(bag), topics=wanted):
         topic, msg = m.channel.topic, m.ros_msg
         if topic in pose_topics:

@@ -14,6 +14,7 @@
 It prints both tables, writes ``soak.json`` and ``soak.png`` into the run directory, and exits 1
 if the run failed. It asserts nothing about wall time: it reports the figures.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,6 +37,7 @@ def tick_latencies(bag: Path) -> tuple[np.ndarray, np.ndarray]:
     int32 sec, uint32 nanosec: every message here starts with a std_msgs/Header).
     """
     from mcap.reader import make_reader
+
     pub: dict[str, dict[int, int]] = {MEASURED: {}, COMMAND: {}}
     with open(bag, 'rb') as f:
         for _schema, channel, message in make_reader(f).iter_messages(topics=[MEASURED, COMMAND]):
@@ -53,8 +55,15 @@ def latency_table(t_s: np.ndarray, lat_s: np.ndarray, bin_s: float = 60.0) -> di
     rows = []
     for b in np.unique(bins):
         x = lat_s[bins == b] * 1e3
-        rows.append({'t_min': float(b * bin_s / 60.0), 'n': int(x.size), 'median_ms': float(np.median(x)),
-                     'p99_ms': float(np.percentile(x, 99)), 'max_ms': float(x.max())})
+        rows.append(
+            {
+                't_min': float(b * bin_s / 60.0),
+                'n': int(x.size),
+                'median_ms': float(np.median(x)),
+                'p99_ms': float(np.percentile(x, 99)),
+                'max_ms': float(x.max()),
+            }
+        )
     # a partial bin (the last tick of the run alone, say) says nothing about a trend: drop bins
     # with less than half the typical count
     n_typ = float(np.median([r['n'] for r in rows]))
@@ -67,10 +76,16 @@ def latency_table(t_s: np.ndarray, lat_s: np.ndarray, bin_s: float = 60.0) -> di
     five = 300.0
     first = lat_s[t_s < t_s[0] + five] * 1e3
     last = lat_s[t_s >= t_s[-1] - five] * 1e3
-    return {'per_bin': rows, 'median_trend_ms_per_h': slope, 'p99_trend_ms_per_h': slope99,
-            'first_5min_median_ms': float(np.median(first)), 'last_5min_median_ms': float(np.median(last)),
-            'first_5min_p99_ms': float(np.percentile(first, 99)), 'last_5min_p99_ms': float(np.percentile(last, 99)),
-            'ticks': int(lat_s.size)}
+    return {
+        'per_bin': rows,
+        'median_trend_ms_per_h': slope,
+        'p99_trend_ms_per_h': slope99,
+        'first_5min_median_ms': float(np.median(first)),
+        'last_5min_median_ms': float(np.median(last)),
+        'first_5min_p99_ms': float(np.percentile(first, 99)),
+        'last_5min_p99_ms': float(np.percentile(last, 99)),
+        'ticks': int(lat_s.size),
+    }
 
 
 def memory_table(usage_csv: Path) -> dict[str, dict[str, float]]:
@@ -78,25 +93,37 @@ def memory_table(usage_csv: Path) -> dict[str, dict[str, float]]:
     rows: dict[str, list[tuple[float, float, float]]] = {}
     with open(usage_csv) as f:
         for r in csv.DictReader(f):
-            rows.setdefault(r['role'], []).append((float(r['wall_s']), float(r['rss_mib']), float(r['peak_rss_mib'])))
+            rows.setdefault(r['role'], []).append(
+                (float(r['wall_s']), float(r['rss_mib']), float(r['peak_rss_mib']))
+            )
     out = {}
     for role, v in rows.items():
         a = np.array(v)
         t, rss = a[:, 0], a[:, 1]
         half = t >= t[-1] / 2
-        slope = float(np.polyfit(t[half] / 3600.0, rss[half], 1)[0]) if half.sum() >= 3 else float('nan')
+        slope = (
+            float(np.polyfit(t[half] / 3600.0, rss[half], 1)[0])
+            if half.sum() >= 3
+            else float('nan')
+        )
         i10 = int(np.searchsorted(t, 0.1 * t[-1]))
-        out[role] = {'peak_rss_mib': float(a[:, 2].max()), 'rss_at_10pct_mib': float(rss[min(i10, len(rss) - 1)]),
-                     'rss_end_mib': float(rss[-1]), 'rss_trend_second_half_mib_per_h': slope,
-                     'samples': int(len(rss))}
+        out[role] = {
+            'peak_rss_mib': float(a[:, 2].max()),
+            'rss_at_10pct_mib': float(rss[min(i10, len(rss) - 1)]),
+            'rss_end_mib': float(rss[-1]),
+            'rss_trend_second_half_mib_per_h': slope,
+            'samples': int(len(rss)),
+        }
     return out
 
 
 def plot(path: Path, usage_csv: Path, lat: dict[str, Any]) -> None:
     """RSS per node over wall time, and the per-minute latency median/p99 over sim time."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(2, 1, figsize=(9, 7))
     data: dict[str, list[tuple[float, float]]] = {}
     with open(usage_csv) as f:
@@ -110,8 +137,11 @@ def plot(path: Path, usage_csv: Path, lat: dict[str, Any]) -> None:
     tm = [r['t_min'] for r in lat['per_bin']]
     ax[1].plot(tm, [r['median_ms'] for r in lat['per_bin']], label='median')
     ax[1].plot(tm, [r['p99_ms'] for r in lat['per_bin']], label='p99')
-    ax[1].set(xlabel='sim time [min]', ylabel='chain latency per tick [ms]',
-              title='measurement → leg command (filter + predictor + controller + DDS)')
+    ax[1].set(
+        xlabel='sim time [min]',
+        ylabel='chain latency per tick [ms]',
+        title='measurement → leg command (filter + predictor + controller + DDS)',
+    )
     ax[1].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100)
@@ -119,22 +149,35 @@ def plot(path: Path, usage_csv: Path, lat: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog='python -m wave_bringup.soak', description=__doc__.split('\n\n')[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument('--duration', type=float, default=1800.0, help='sim time [s] (default 1800 = 30 min)')
+    ap = argparse.ArgumentParser(
+        prog='python -m wave_bringup.soak',
+        description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        '--duration', type=float, default=1800.0, help='sim time [s] (default 1800 = 30 min)'
+    )
     ap.add_argument('--out', type=Path, default=Path('runs'), help='parent of the run directory')
     ap.add_argument('--run-id', default=None, help='run directory name (default: soak_<duration>s)')
-    ap.add_argument('--predictor', default=None, help="predictor of the run (default: the config's run.predictor)")
+    ap.add_argument(
+        '--predictor',
+        default=None,
+        help="predictor of the run (default: the config's run.predictor)",
+    )
     ap.add_argument('--seed', type=int, default=1, help='run seed (default 1)')
-    ap.add_argument('--analyse-only', type=Path, metavar='RUN_DIR', help='skip the run, analyse RUN_DIR')
+    ap.add_argument(
+        '--analyse-only', type=Path, metavar='RUN_DIR', help='skip the run, analyse RUN_DIR'
+    )
     args = ap.parse_args(argv)
     from wave_bringup.series import find_bag
+
     if args.analyse_only:
         run_dir = args.analyse_only
         metrics = json.loads((run_dir / 'metrics.json').read_text())
     else:
         from wave_bringup.config import load_config
         from wave_bringup.experiment import run_experiment
+
         run_over = {'duration_s': args.duration, 'seed': args.seed, 'report': False}
         if args.predictor:
             run_over['predictor'] = args.predictor
@@ -147,21 +190,33 @@ def main(argv: list[str] | None = None) -> int:
             return 1
     mem = memory_table(run_dir / 'usage.csv')
     lat = latency_table(*tick_latencies(find_bag(run_dir)))
-    result = {'run_dir': str(run_dir), 'duration_s': metrics.get('sim_stats', {}).get('sim_time_s'),
-              'wall_time_s': metrics.get('wall_time_s'), 'deadline_misses': metrics.get('deadline_misses'),
-              'reduction_pct': metrics.get('reduction_pct'), 'memory': mem, 'latency': lat}
+    result = {
+        'run_dir': str(run_dir),
+        'duration_s': metrics.get('sim_stats', {}).get('sim_time_s'),
+        'wall_time_s': metrics.get('wall_time_s'),
+        'deadline_misses': metrics.get('deadline_misses'),
+        'reduction_pct': metrics.get('reduction_pct'),
+        'memory': mem,
+        'latency': lat,
+    }
     (run_dir / 'soak.json').write_text(json.dumps(result, indent=2))
     plot(run_dir / 'soak.png', run_dir / 'usage.csv', lat)
-    print(f'run {run_dir}: {result["duration_s"]} s sim in {result["wall_time_s"]:.0f} s wall, '
-          f'deadline misses {result["deadline_misses"]}')
+    print(
+        f'run {run_dir}: {result["duration_s"]} s sim in {result["wall_time_s"]:.0f} s wall, '
+        f'deadline misses {result["deadline_misses"]}'
+    )
     print(f'{"node":<20}{"peak RSS":>10}{"RSS@10%":>10}{"RSS end":>10}{"trend 2nd half":>17}')
     for role, m in sorted(mem.items()):
-        print(f'{role:<20}{m["peak_rss_mib"]:>8.1f} M{m["rss_at_10pct_mib"]:>8.1f} M{m["rss_end_mib"]:>8.1f} M'
-              f'{m["rss_trend_second_half_mib_per_h"]:>11.2f} MiB/h')
-    print(f'chain latency per tick ({lat["ticks"]} ticks): first 5 min median {lat["first_5min_median_ms"]:.2f} ms '
-          f'p99 {lat["first_5min_p99_ms"]:.2f} ms; last 5 min median {lat["last_5min_median_ms"]:.2f} ms '
-          f'p99 {lat["last_5min_p99_ms"]:.2f} ms; trend of the per-minute medians '
-          f'{lat["median_trend_ms_per_h"]:+.3f} ms/h, of the p99s {lat["p99_trend_ms_per_h"]:+.3f} ms/h')
+        print(
+            f'{role:<20}{m["peak_rss_mib"]:>8.1f} M{m["rss_at_10pct_mib"]:>8.1f} M{m["rss_end_mib"]:>8.1f} M'
+            f'{m["rss_trend_second_half_mib_per_h"]:>11.2f} MiB/h'
+        )
+    print(
+        f'chain latency per tick ({lat["ticks"]} ticks): first 5 min median {lat["first_5min_median_ms"]:.2f} ms '
+        f'p99 {lat["first_5min_p99_ms"]:.2f} ms; last 5 min median {lat["last_5min_median_ms"]:.2f} ms '
+        f'p99 {lat["last_5min_p99_ms"]:.2f} ms; trend of the per-minute medians '
+        f'{lat["median_trend_ms_per_h"]:+.3f} ms/h, of the p99s {lat["p99_trend_ms_per_h"]:+.3f} ms/h'
+    )
     print(f'wrote {run_dir / "soak.json"} and {run_dir / "soak.png"}')
     return 0
 

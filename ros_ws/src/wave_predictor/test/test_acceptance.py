@@ -8,15 +8,23 @@
 
 The fast test uses the first 3 h of the record; the full 24 h record is ``slow``.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
 
-from wave_predictor.evaluate import DEFAULT_HORIZONS_S, evaluate, join_artefacts, load_csv, retime, truncate
+from wave_predictor.evaluate import (
+    DEFAULT_HORIZONS_S,
+    evaluate,
+    join_artefacts,
+    load_csv,
+    retime,
+    truncate,
+)
 
-_REL = Path('shared/data/datawell_dwr_2005/heave.csv')     # ../shared/ next to the checkout
+_REL = Path('shared/data/datawell_dwr_2005/heave.csv')  # ../shared/ next to the checkout
 BUOY = next((p / _REL for p in Path(__file__).resolve().parents if (p / _REL).exists()), _REL)
 
 pytestmark = pytest.mark.skipif(not BUOY.exists(), reason=f'buoy record not found ({BUOY})')
@@ -28,7 +36,9 @@ def _record(max_samples: int = 0):  # noqa: ANN202
     return truncate(retime(rec), max_samples)
 
 
-def _check(max_samples: int, fft_horizons: tuple[float, ...], slack: float = 1.0) -> dict[str, dict[float, float]]:
+def _check(
+    max_samples: int, fft_horizons: tuple[float, ...], slack: float = 1.0
+) -> dict[str, dict[float, float]]:
     rec = _record(max_samples)
     out = {}
     for name in ('persistence', 'ar', 'ls_ar_ref'):

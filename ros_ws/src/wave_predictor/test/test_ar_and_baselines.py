@@ -1,19 +1,27 @@
 """AR (RLS with forgetting, decimated, iterated multi-step), the batch LS reference, persistence,
 the oracle and the registry."""
+
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from wavecomp_common.config import ConfigError
-
-from wave_predictor.ar import ArConfig, ArPredictor, LsArConfig, LsArReference, ar_grid, fit_ls_ar, forecast_matrix
+from wave_predictor.ar import (
+    ArConfig,
+    ArPredictor,
+    LsArConfig,
+    LsArReference,
+    ar_grid,
+    fit_ls_ar,
+    forecast_matrix,
+)
 from wave_predictor.base import PredictorError
 from wave_predictor.oracle import OraclePredictor
 from wave_predictor.persistence import PersistencePredictor
 from wave_predictor.registry import PREDICTORS, make_predictor
+from wavecomp_common.config import ConfigError
 
-A_TRUE = np.array([1.6, -0.8])          # stable complex poles, |z| = 0.894
+A_TRUE = np.array([1.6, -0.8])  # stable complex poles, |z| = 0.894
 
 
 def _ar2(n: int, seed: int) -> np.ndarray:
@@ -41,7 +49,7 @@ def test_rls_recovers_the_coefficients_of_a_known_ar2_process() -> None:
 def test_multi_step_forecast_is_the_conditional_mean() -> None:
     a = np.array([[1.6, -0.8]])
     f = forecast_matrix(a, 4)
-    phi = np.array([0.7, -0.3])                       # y_n, y_{n-1}
+    phi = np.array([0.7, -0.3])  # y_n, y_{n-1}
     want, reg = [], list(phi)
     for _ in range(4):
         v = a[0] @ np.array(reg[:2])
@@ -64,10 +72,10 @@ def test_forecast_at_grid_points_and_between_them() -> None:
 
 
 def test_decimation_keeps_a_long_memory_cheap_at_100_hz() -> None:
-    assert ar_grid(0.01, ArConfig(order_s=30.0)) == (50, 60)    # 2 Hz grid, 60 lags = 30 s
-    assert ar_grid(0.01, ArConfig()) == (50, 90)                # default 45 s
-    assert ar_grid(0.78125, ArConfig()) == (1, 58)             # the 1.28 Hz buoy: no decimation
-    assert ar_grid(0.78125, LsArConfig()) == (1, 38)           # the reference AR(30 s)
+    assert ar_grid(0.01, ArConfig(order_s=30.0)) == (50, 60)  # 2 Hz grid, 60 lags = 30 s
+    assert ar_grid(0.01, ArConfig()) == (50, 90)  # default 45 s
+    assert ar_grid(0.78125, ArConfig()) == (1, 58)  # the 1.28 Hz buoy: no decimation
+    assert ar_grid(0.78125, LsArConfig()) == (1, 38)  # the reference AR(30 s)
 
 
 def test_decimated_ar_predicts_a_smooth_sea_at_50_hz() -> None:
@@ -79,7 +87,10 @@ def test_decimated_ar_predicts_a_smooth_sea_at_50_hz() -> None:
         p.update(t[i], np.array([y[i]]))
         if t[i] > 300 and i % 50 == 0:
             tt = t[i] + 1.0
-            err.append(p.predict(np.array([1.0]))[0, 0] - (np.cos(2 * np.pi * 0.2 * tt) + 0.5 * np.cos(2 * np.pi * 0.13 * tt + 1.0)))
+            err.append(
+                p.predict(np.array([1.0]))[0, 0]
+                - (np.cos(2 * np.pi * 0.2 * tt) + 0.5 * np.cos(2 * np.pi * 0.13 * tt + 1.0))
+            )
     assert np.sqrt(np.mean(np.square(err))) < 0.01
 
 
@@ -106,9 +117,13 @@ def test_persistence_is_the_last_value() -> None:
 def test_interface_rejects_bad_samples() -> None:
     p = PersistencePredictor(0.1)
     p.update(1.0, np.array([1.0]))
-    for bad_t, bad_y, match in [(1.0, [2.0], 'not after'), (0.5, [2.0], 'not after'),
-                                (2.0, [np.nan], 'non-finite'), (np.inf, [1.0], 'non-finite'),
-                                (2.0, [1.0, 2.0], 'channels')]:
+    for bad_t, bad_y, match in [
+        (1.0, [2.0], 'not after'),
+        (0.5, [2.0], 'not after'),
+        (2.0, [np.nan], 'non-finite'),
+        (np.inf, [1.0], 'non-finite'),
+        (2.0, [1.0, 2.0], 'channels'),
+    ]:
         with pytest.raises(PredictorError, match=match):
             p.update(bad_t, np.array(bad_y))
     with pytest.raises(PredictorError, match='horizons'):
@@ -141,6 +156,7 @@ def test_oracle_is_the_model_shifted_by_the_input_delay_plus_the_truth_offset() 
 def test_oracle_equals_wave_sim_deck_model() -> None:
     ship = pytest.importorskip('wave_sim.ship')
     from wave_sim.sea import SeaConfig
+
     model = ship.DeckMotionModel(SeaConfig(), ship.ShipConfig(), 3)
     o = make_predictor('oracle', 0.02, seed=3, input_delay_s=0.0)
     o.update(12.34, np.zeros(3))
@@ -169,8 +185,13 @@ def test_ar_short_is_the_ar_with_a_short_memory_on_a_10_hz_grid() -> None:
     import dataclasses
 
     from wave_predictor.ar import ArConfig, ArShortConfig, ar_grid
+
     short, base = ArShortConfig(), ArConfig()
-    diff = {f.name for f in dataclasses.fields(ArConfig) if getattr(short, f.name) != getattr(base, f.name)}
+    diff = {
+        f.name
+        for f in dataclasses.fields(ArConfig)
+        if getattr(short, f.name) != getattr(base, f.name)
+    }
     assert diff == {'order_s', 'fit_rate_hz'}
     assert ar_grid(0.02, short) == (5, 100)
     assert ar_grid(0.78125, short) == (1, 13)

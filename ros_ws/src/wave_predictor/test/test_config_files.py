@@ -1,4 +1,5 @@
 """The installed params files equal the dataclass defaults (no drift), and a node accepts them."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -21,9 +22,13 @@ def test_params_file_matches_the_defaults(name: str) -> None:
 
 def test_a_node_accepts_its_params_file(ros_context: object) -> None:
     from wave_predictor.nodes import PredictorNode
+
     params = yaml.safe_load((CONFIG / 'ar.yaml').read_text())['wave_predictor']['ros__parameters']
-    node = PredictorNode('ar', context=ros_context,
-                         parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+    node = PredictorNode(
+        'ar',
+        context=ros_context,
+        parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+    )
     try:
         assert node.predictor_config.order_s == params['order_s']
         assert node.cfg.horizon_s == params['horizon_s']

@@ -1,5 +1,6 @@
 """Offline evaluation: records (CSV, MCAP rosbag2, synthetic), causal streaming, NRMSE, the
 predict-eval CLI (json structure, table, plot), retiming of join artefacts, the bench entry."""
+
 from __future__ import annotations
 
 import json
@@ -9,47 +10,108 @@ import numpy as np
 import pytest
 
 from wave_predictor import eval_cli
-from wave_predictor.evaluate import (EvalError, Record, evaluate, join_artefacts, league_table, load_bag, load_csv,
-                                     results_json, retime)
+from wave_predictor.evaluate import (
+    EvalError,
+    Record,
+    evaluate,
+    join_artefacts,
+    league_table,
+    load_bag,
+    load_csv,
+    results_json,
+    retime,
+)
 
 
 def _write_csv(path: Path, n: int = 1500, dt: float = 0.5, irregular: bool = False) -> Path:
     t = np.arange(n) * dt
     if irregular:
-        t[700:] += dt                                  # one sample "missing" at a join
+        t[700:] += dt  # one sample "missing" at a join
     y = np.cos(2 * np.pi * 0.1 * t) + 0.3 * np.sin(2 * np.pi * 0.17 * t)
     z = 0.5 * y
-    np.savetxt(path, np.column_stack([t, y, z]), delimiter=',', header='t_s,heave_m,other', comments='', fmt='%.6f')
+    np.savetxt(
+        path,
+        np.column_stack([t, y, z]),
+        delimiter=',',
+        header='t_s,heave_m,other',
+        comments='',
+        fmt='%.6f',
+    )
     return path
 
 
-def test_cli_on_a_small_csv_writes_json_table_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_on_a_small_csv_writes_json_table_and_plot(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     csv = _write_csv(tmp_path / 'rec.csv')
     out, png = tmp_path / 'res.json', tmp_path / 'res.png'
-    code = eval_cli.main(['--input', str(csv), '--predictor', 'persistence,ar,fft_kalman,ls_ar_ref',
-                          '--horizons', '0.5,1,2', '--json', str(out), '--plot', str(png), '--quiet',
-                          '--set', 'fft_kalman.update_period_s=5', '--set', 'fft_kalman.min_window_s=20'])
+    code = eval_cli.main(
+        [
+            '--input',
+            str(csv),
+            '--predictor',
+            'persistence,ar,fft_kalman,ls_ar_ref',
+            '--horizons',
+            '0.5,1,2',
+            '--json',
+            str(out),
+            '--plot',
+            str(png),
+            '--quiet',
+            '--set',
+            'fft_kalman.update_period_s=5',
+            '--set',
+            'fft_kalman.min_window_s=20',
+        ]
+    )
     assert code == 0
     data = json.loads(out.read_text())
     assert list(data) == ['persistence', 'ar', 'fft_kalman', 'ls_ar_ref']
     for scores in data.values():
-        assert list(scores) == ['0.5', '1', '2'] and all(isinstance(v, float) and v >= 0 for v in scores.values())
-    assert data['ar']['1'] < 0.05 < data['persistence']['1']          # a two-tone record is predictable
+        assert list(scores) == ['0.5', '1', '2'] and all(
+            isinstance(v, float) and v >= 0 for v in scores.values()
+        )
+    assert data['ar']['1'] < 0.05 < data['persistence']['1']  # a two-tone record is predictable
     assert data['fft_kalman']['2'] < data['persistence']['2']
     text = capsys.readouterr().out
     assert 'predictor' in text and 'fft_kalman' in text and '2 s' in text
     assert png.stat().st_size > 10_000
 
 
-def test_cli_column_selection_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_column_selection_and_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     csv = _write_csv(tmp_path / 'rec.csv', n=600)
-    assert eval_cli.main(['--input', str(csv), '--predictor', 'persistence', '--column', 'other',
-                          '--horizons', '1', '--quiet', '--max-samples', '400']) == 0
+    assert (
+        eval_cli.main(
+            [
+                '--input',
+                str(csv),
+                '--predictor',
+                'persistence',
+                '--column',
+                'other',
+                '--horizons',
+                '1',
+                '--quiet',
+                '--max-samples',
+                '400',
+            ]
+        )
+        == 0
+    )
     assert 'column other' in capsys.readouterr().out
     assert eval_cli.main(['--input', str(csv), '--predictor', 'nope', '--quiet']) == 2
-    assert eval_cli.main(['--input', str(csv), '--predictor', 'persistence', '--column', 'roll', '--quiet']) == 2
+    assert (
+        eval_cli.main(
+            ['--input', str(csv), '--predictor', 'persistence', '--column', 'roll', '--quiet']
+        )
+        == 2
+    )
     assert eval_cli.main(['--input', str(tmp_path / 'missing.csv'), '--quiet']) == 2
-    assert eval_cli.main(['--input', str(csv), '--predictor', 'oracle', '--quiet']) == 2   # needs a model
+    assert (
+        eval_cli.main(['--input', str(csv), '--predictor', 'oracle', '--quiet']) == 2
+    )  # needs a model
     assert 'error' in capsys.readouterr().err
 
 
@@ -61,7 +123,7 @@ def test_streaming_is_causal(tmp_path: Path) -> None:
     y2[700:] = 123.0
     rec2 = Record(rec.t_s, y2, rec.names, rec.t_s, y2, 'garbage-future')
     res2 = evaluate(rec2, 'ar', [1.0], warmup_fraction=0.5)
-    n_ok = 700 - 400 - 3                                # origins whose target is before sample 700
+    n_ok = 700 - 400 - 3  # origins whose target is before sample 700
     assert np.array_equal(res.trace_pred[:n_ok], res2.trace_pred[:n_ok])
 
 
@@ -73,7 +135,9 @@ def test_nrmse_of_persistence_matches_the_closed_form(tmp_path: Path) -> None:
     rec = Record(t, y, ('y',), t, y, 'cos')
     r = evaluate(rec, 'persistence', [1.0, 3.0], warmup_fraction=0.5)
     for h in (1.0, 3.0):
-        assert r.nrmse[h] == pytest.approx(np.sqrt(2 * (1 - np.cos(w * h))), rel=5e-3)  # ends: not whole periods
+        assert r.nrmse[h] == pytest.approx(
+            np.sqrt(2 * (1 - np.cos(w * h))), rel=5e-3
+        )  # ends: not whole periods
 
 
 def test_steps_protocol_and_retime_of_join_artefacts(tmp_path: Path) -> None:
@@ -83,7 +147,7 @@ def test_steps_protocol_and_retime_of_join_artefacts(tmp_path: Path) -> None:
     assert np.allclose(np.diff(rr.t_s), 0.5) and not join_artefacts(rr)
     a = evaluate(rr, 'ls_ar_ref', [0.5, 1.0], protocol='steps')
     b = evaluate(rr, 'ls_ar_ref', [0.5, 1.0], protocol='interp')
-    assert a.nrmse[0.5] == pytest.approx(b.nrmse[0.5], rel=1e-3)     # 0.5 s is one whole step
+    assert a.nrmse[0.5] == pytest.approx(b.nrmse[0.5], rel=1e-3)  # 0.5 s is one whole step
     assert a.n_scored[1.0] > 0
     with pytest.raises(EvalError, match='positive'):
         evaluate(rr, 'ar', [0.0])
@@ -102,26 +166,43 @@ def _write_bag(path: Path, n: int = 1200, dt: float = 0.05) -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     from scipy.spatial.transform import Rotation
+
     ts = get_typestore(Stores.ROS2_JAZZY)
     pose_t = ts.types['geometry_msgs/msg/PoseStamped']
     hdr_t, time_t = ts.types['std_msgs/msg/Header'], ts.types['builtin_interfaces/msg/Time']
-    point_t, quat_t, p_t = (ts.types['geometry_msgs/msg/Point'], ts.types['geometry_msgs/msg/Quaternion'],
-                            ts.types['geometry_msgs/msg/Pose'])
+    point_t, quat_t, p_t = (
+        ts.types['geometry_msgs/msg/Point'],
+        ts.types['geometry_msgs/msg/Quaternion'],
+        ts.types['geometry_msgs/msg/Pose'],
+    )
 
     def msg(t: float, z: float, roll: float, pitch: float) -> object:
         q = Rotation.from_euler('xyz', [roll, pitch, 0.0]).as_quat()
         sec, nsec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        return pose_t(header=hdr_t(stamp=time_t(sec=sec, nanosec=nsec), frame_id='world'),
-                      pose=p_t(position=point_t(x=0.0, y=0.0, z=z), orientation=quat_t(x=q[0], y=q[1], z=q[2], w=q[3])))
+        return pose_t(
+            header=hdr_t(stamp=time_t(sec=sec, nanosec=nsec), frame_id='world'),
+            pose=p_t(
+                position=point_t(x=0.0, y=0.0, z=z),
+                orientation=quat_t(x=q[0], y=q[1], z=q[2], w=q[3]),
+            ),
+        )
 
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
         c_in = w.add_connection('/deck/pose_filtered', pose_t.__msgtype__, typestore=ts)
         c_tr = w.add_connection('/deck/pose_true', pose_t.__msgtype__, typestore=ts)
         for i in range(n):
             t = 10.0 + i * dt
-            true = (np.sin(2 * np.pi * 0.2 * t), 0.05 * np.cos(2 * np.pi * 0.15 * t), 0.02 * np.sin(2 * np.pi * 0.25 * t))
-            lag = t - 0.1                                       # the filtered input lags 0.1 s
-            filt = (np.sin(2 * np.pi * 0.2 * lag), 0.05 * np.cos(2 * np.pi * 0.15 * lag), 0.02 * np.sin(2 * np.pi * 0.25 * lag))
+            true = (
+                np.sin(2 * np.pi * 0.2 * t),
+                0.05 * np.cos(2 * np.pi * 0.15 * t),
+                0.02 * np.sin(2 * np.pi * 0.25 * t),
+            )
+            lag = t - 0.1  # the filtered input lags 0.1 s
+            filt = (
+                np.sin(2 * np.pi * 0.2 * lag),
+                0.05 * np.cos(2 * np.pi * 0.15 * lag),
+                0.02 * np.sin(2 * np.pi * 0.25 * lag),
+            )
             ns = int(round(t * 1e9))
             w.write(c_tr, ns, ts.serialize_cdr(msg(t, *true), pose_t.__msgtype__))
             w.write(c_in, ns, ts.serialize_cdr(msg(t, *filt), pose_t.__msgtype__))
@@ -136,10 +217,26 @@ def test_bag_input_reads_filtered_and_true_poses(tmp_path: Path) -> None:
     assert rec.y[:, 1] == pytest.approx(0.05 * np.cos(2 * np.pi * 0.15 * (rec.t_s - 0.1)), abs=1e-9)
     assert rec.truth_y[:, 0] == pytest.approx(np.sin(2 * np.pi * 0.2 * rec.truth_t_s), abs=1e-9)
     mcap = next(bag.glob('*.mcap'))
-    assert np.array_equal(load_bag(mcap).y, rec.y)                  # the .mcap file itself works too
+    assert np.array_equal(load_bag(mcap).y, rec.y)  # the .mcap file itself works too
     out = tmp_path / 'bag.json'
-    assert eval_cli.main(['--input', str(bag), '--predictor', 'persistence,ar', '--column', 'roll',
-                          '--horizons', '0.5,1', '--json', str(out), '--quiet']) == 0
+    assert (
+        eval_cli.main(
+            [
+                '--input',
+                str(bag),
+                '--predictor',
+                'persistence,ar',
+                '--column',
+                'roll',
+                '--horizons',
+                '0.5,1',
+                '--json',
+                str(out),
+                '--quiet',
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     # the truth is the true deck: the AR forecast of the (lagging) input is 0.1 s late
     assert data['ar']['1'] < data['persistence']['1']
@@ -148,9 +245,26 @@ def test_bag_input_reads_filtered_and_true_poses(tmp_path: Path) -> None:
 def test_synthetic_input_and_oracle(tmp_path: Path) -> None:
     pytest.importorskip('wave_sim.ship')
     out = tmp_path / 'syn.json'
-    assert eval_cli.main(['--synthetic', 'beaufort_4', '--duration-s', '120', '--rate-hz', '10',
-                          '--predictor', 'oracle,persistence', '--horizons', '0.5,2', '--json', str(out),
-                          '--quiet']) == 0
+    assert (
+        eval_cli.main(
+            [
+                '--synthetic',
+                'beaufort_4',
+                '--duration-s',
+                '120',
+                '--rate-hz',
+                '10',
+                '--predictor',
+                'oracle,persistence',
+                '--horizons',
+                '0.5,2',
+                '--json',
+                str(out),
+                '--quiet',
+            ]
+        )
+        == 0
+    )
     data = json.loads(out.read_text())
     assert data['oracle']['0.5'] < 1e-9 and data['oracle']['2'] < 1e-9
     assert data['persistence']['2'] > 0.5

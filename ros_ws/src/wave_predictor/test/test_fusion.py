@@ -19,6 +19,7 @@ For i.i.d. e of variance s^2: Var E = s^2 sum c_i^2 -> s^2 alpha/(2 - alpha) (n 
 tick-to-tick change E_k - E_{k-1} = sum (c_i - c_{i-1}) e_{k-i} has variance
 s^2 sum (c_i - c_{i-1})^2 -> 2 s^2 alpha^2/(2 - alpha), against 2 s^2 raw: a ratio alpha^2/(2 - alpha).
 """
+
 from __future__ import annotations
 
 import math
@@ -31,16 +32,20 @@ from wave_predictor.fusion import FusedPredictor
 from wave_predictor.oracle import OraclePredictor
 
 DT = 0.02
-H = 1.0                                   # fused horizon: grid 0, DT, ..., H (51 points)
+H = 1.0  # fused horizon: grid 0, DT, ..., H (51 points)
 T0 = 3.0
 
 
 def truth(t: np.ndarray) -> np.ndarray:
     """A known deck-like signal f(t): (k,) -> (k, 3) [heave_m, roll_rad, pitch_rad]."""
     t = np.asarray(t, dtype=float).reshape(-1)
-    return np.column_stack([0.4 * np.sin(2 * np.pi * 0.12 * t + 0.3) + 0.2 * np.cos(2 * np.pi * 0.21 * t),
-                            0.03 * np.sin(2 * np.pi * 0.17 * t - 1.1),
-                            0.02 * np.cos(2 * np.pi * 0.25 * t + 0.7) + 0.01])
+    return np.column_stack(
+        [
+            0.4 * np.sin(2 * np.pi * 0.12 * t + 0.3) + 0.2 * np.cos(2 * np.pi * 0.21 * t),
+            0.03 * np.sin(2 * np.pi * 0.17 * t - 1.1),
+            0.02 * np.cos(2 * np.pi * 0.25 * t + 0.7) + 0.01,
+        ]
+    )
 
 
 class KnownPredictor(Predictor):
@@ -55,8 +60,8 @@ class KnownPredictor(Predictor):
         self.seed = seed
         self._rng = np.random.default_rng(seed)
         self._e = np.zeros(3)
-        self.errors: list[np.ndarray] = []        # e_k of every update, in order
-        self.marker = 'inner'                     # an attribute only the wrapped predictor has
+        self.errors: list[np.ndarray] = []  # e_k of every update, in order
+        self.marker = 'inner'  # an attribute only the wrapped predictor has
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
         self._e = self._rng.normal(0.0, self.sigma, 3) if self.sigma > 0.0 else np.zeros(3)
@@ -78,7 +83,7 @@ class KnownPredictor(Predictor):
 def fused_weights(alpha: float, n: int) -> np.ndarray:
     """c_0..c_n of E_k(j) after n = J - j fused ticks (module docstring above)."""
     beta = 1.0 - alpha
-    return np.concatenate([alpha * beta ** np.arange(n), [beta ** n]])
+    return np.concatenate([alpha * beta ** np.arange(n), [beta**n]])
 
 
 def sample_variance_rel_std(coeffs: np.ndarray, n_samples: int) -> float:
@@ -86,7 +91,7 @@ def sample_variance_rel_std(coeffs: np.ndarray, n_samples: int) -> float:
     Gaussian (Bartlett): Var(s^2)/sigma_x^4 = (2/N) sum_tau rho(tau)^2, rho the autocorrelation."""
     acov = np.correlate(coeffs, coeffs, mode='full')
     rho = acov / acov[coeffs.size - 1]
-    return math.sqrt(2.0 * float(np.sum(rho ** 2)) / n_samples)
+    return math.sqrt(2.0 * float(np.sum(rho**2)) / n_samples)
 
 
 GRID = np.arange(51) * DT
@@ -138,14 +143,15 @@ def test_fusing_forecasts_that_agree_is_a_no_op(alpha: float) -> None:
     t = fused.t_last
     assert t is not None
     f2_max = 0.4 * (2 * np.pi * 0.12) ** 2 + 0.2 * (2 * np.pi * 0.21) ** 2
-    np.testing.assert_allclose(fused.predict(OFF_GRID), truth(t + OFF_GRID), rtol=0,
-                               atol=DT ** 2 / 8 * f2_max + 1e-12)
+    np.testing.assert_allclose(
+        fused.predict(OFF_GRID), truth(t + OFF_GRID), rtol=0, atol=DT**2 / 8 * f2_max + 1e-12
+    )
 
 
 # ------------------------------------------------------------------------------------ (c)
 ALPHA = 0.2
-H_FIX = 0.3                        # the fixed horizon looked at (about the controller's lead time)
-N_WARM, N_TICKS = 100, 20_000      # warm-up > J = 50 ticks: the average at H_FIX is complete
+H_FIX = 0.3  # the fixed horizon looked at (about the controller's lead time)
+N_WARM, N_TICKS = 100, 20_000  # warm-up > J = 50 ticks: the average at H_FIX is complete
 
 
 @pytest.fixture(scope='module')
@@ -165,34 +171,39 @@ def noisy_run() -> dict[str, np.ndarray]:
 
 
 def test_fused_error_is_the_truncated_exponential_average_of_the_realised_errors(
-        noisy_run: dict[str, np.ndarray]) -> None:
+    noisy_run: dict[str, np.ndarray],
+) -> None:
     # exact, not statistical: E_k(j) = sum_i c_i e_{k-i} on this very noise realisation; 1e-12 is
     # float64 rounding on values ~1 (see the no-op test)
-    n = int(round((H - H_FIX) / DT))                      # J - j = 35 fused ticks at H_FIX
+    n = int(round((H - H_FIX) / DT))  # J - j = 35 fused ticks at H_FIX
     c = fused_weights(ALPHA, n)
     e = noisy_run['e']
     want = np.array([c @ e[k - np.arange(n + 1)] for k in range(N_WARM, e.shape[0])])
-    np.testing.assert_allclose(noisy_run['fused'][N_WARM:] - noisy_run['truth'][N_WARM:], want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        noisy_run['fused'][N_WARM:] - noisy_run['truth'][N_WARM:], want, rtol=0, atol=1e-12
+    )
     np.testing.assert_allclose(noisy_run['raw'] - noisy_run['truth'], e, rtol=0, atol=1e-12)
 
 
-def test_jitter_at_a_fixed_horizon_falls_by_the_closed_form_factor(noisy_run: dict[str, np.ndarray]) -> None:
+def test_jitter_at_a_fixed_horizon_falls_by_the_closed_form_factor(
+    noisy_run: dict[str, np.ndarray],
+) -> None:
     n = int(round((H - H_FIX) / DT))
     c = fused_weights(ALPHA, n)
-    dc = np.diff(np.concatenate([[0.0], c, [0.0]]))           # coefficients of E_k - E_{k-1}
+    dc = np.diff(np.concatenate([[0.0], c, [0.0]]))  # coefficients of E_k - E_{k-1}
     err_f = (noisy_run['fused'] - noisy_run['truth'])[N_WARM:]
     err_r = (noisy_run['raw'] - noisy_run['truth'])[N_WARM:]
-    n_samples = err_f.size                                     # 3 independent channels x N_TICKS
+    n_samples = err_f.size  # 3 independent channels x N_TICKS
 
     # level: Var(fused error) / Var(raw error) = sum c^2 -> alpha/(2 - alpha) = 1/9 at alpha = 0.2
-    level_want = float(np.sum(c ** 2))
-    b2n = (1 - ALPHA) ** (2 * n)                              # the truncation: 0.8^70 = 1.6e-7
+    level_want = float(np.sum(c**2))
+    b2n = (1 - ALPHA) ** (2 * n)  # the truncation: 0.8^70 = 1.6e-7
     assert level_want == pytest.approx(ALPHA / (2 - ALPHA) * (1 - b2n) + b2n, rel=1e-12)
     assert level_want == pytest.approx(ALPHA / (2 - ALPHA), rel=1e-5)
-    level_got = float(np.mean(err_f ** 2) / np.mean(err_r ** 2))
+    level_got = float(np.mean(err_f**2) / np.mean(err_r**2))
     # tick-to-tick: Var(dE fused) / Var(dE raw) = sum dc^2 / 2 -> alpha^2/(2 - alpha) = 1/45
-    jitter_want = float(np.sum(dc ** 2)) / 2.0
-    assert jitter_want == pytest.approx(ALPHA ** 2 / (2 - ALPHA), rel=1e-5)
+    jitter_want = float(np.sum(dc**2)) / 2.0
+    assert jitter_want == pytest.approx(ALPHA**2 / (2 - ALPHA), rel=1e-5)
     jitter_got = float(np.mean(np.diff(err_f, axis=0) ** 2) / np.mean(np.diff(err_r, axis=0) ** 2))
 
     # tolerance: 5 standard deviations of the ratio of the two sample variances (zero-mean errors,
@@ -202,26 +213,33 @@ def test_jitter_at_a_fixed_horizon_falls_by_the_closed_form_factor(noisy_run: di
     # correlated, which only narrows it). 5 sigma: any seed passes but with probability ~1e-6,
     # while the tolerances (~9 % and ~7 %) stay far from the nearest wrong answers (no fusion:
     # ratio 1; alpha itself: 0.2 vs 0.111; the level factor for the jitter: 0.111 vs 0.022).
-    tol_level = 5 * (sample_variance_rel_std(c, n_samples) + sample_variance_rel_std(np.ones(1), n_samples))
-    tol_jitter = 5 * (sample_variance_rel_std(dc, n_samples) + sample_variance_rel_std(np.array([1.0, -1.0]), n_samples))
+    tol_level = 5 * (
+        sample_variance_rel_std(c, n_samples) + sample_variance_rel_std(np.ones(1), n_samples)
+    )
+    tol_jitter = 5 * (
+        sample_variance_rel_std(dc, n_samples)
+        + sample_variance_rel_std(np.array([1.0, -1.0]), n_samples)
+    )
     assert tol_level < 0.1 and tol_jitter < 0.1
     assert level_got == pytest.approx(level_want, rel=tol_level)
     assert jitter_got == pytest.approx(jitter_want, rel=tol_jitter)
 
 
 # ------------------------------------------------------------------------------------ (d)
-def test_an_irregular_step_restarts_the_average_and_beyond_h_the_wrapped_predictor_answers() -> None:
+def test_an_irregular_step_restarts_the_average_and_beyond_h_the_wrapped_predictor_answers() -> (
+    None
+):
     fused = FusedPredictor(KnownPredictor(DT, 0.01, 9), 0.3, H)
-    times = stream_times(80, {60: DT})                         # tick 60 comes 2·DT after tick 59
+    times = stream_times(80, {60: DT})  # tick 60 comes 2·DT after tick 59
     for k, t in enumerate(times):
         fused.update(t, truth(np.array([t]))[0])
         raw = fused.inner.predict(GRID)
-        if k == 0 or k == 60:                                  # first sample, irregular step: raw
+        if k == 0 or k == 60:  # first sample, irregular step: raw
             assert np.array_equal(fused.predict(GRID), raw)
-        elif k in (59, 61):                                    # regular steps: fused (the noise averaged)
+        elif k in (59, 61):  # regular steps: fused (the noise averaged)
             assert np.abs(fused.predict(GRID) - raw).max() > 1e-4
         assert np.array_equal(fused.predict(BEYOND), fused.inner.predict(BEYOND))
-    assert fused.restarts == 1                                 # the first sample is not a restart
+    assert fused.restarts == 1  # the first sample is not a restart
     assert fused.stats()['fusion_restarts'] == 1 and fused.stats()['fusion_alpha'] == 0.3
     # a reset forgets the average (the next sample starts afresh) and is not counted as a restart
     fused.reset()
@@ -251,7 +269,9 @@ def test_the_wrapped_predictor_s_attributes_are_reachable() -> None:
     assert fused.name == 'oracle' and fused.input_delay_s == 0.1 and fused.model is oracle.model
     t = 10.0
     fused.update(t, np.zeros(3))
-    fused.observe_truth(t, truth(np.array([t]))[0] + np.array([0.05, 0.0, 0.0]))   # the oracle's own method
+    fused.observe_truth(
+        t, truth(np.array([t]))[0] + np.array([0.05, 0.0, 0.0])
+    )  # the oracle's own method
     assert oracle.stats()['n_truth'] == 1 and fused.stats()['n_truth'] == 1
     assert fused.stats()['truth_offset'][0] == pytest.approx(0.05)
     assert fused.stats()['label'].startswith('ORACLE')
@@ -261,6 +281,5 @@ def test_the_wrapped_predictor_s_attributes_are_reachable() -> None:
     f = truth(np.array([t + DT + 0.2 - 0.1]))[0, 0]
     assert oracle.predict(np.array([0.2]))[0, 0] == pytest.approx(f + 0.05, abs=1e-12)
     assert fused.predict(np.array([0.2]))[0, 0] == pytest.approx(f + 0.5 * 0.05, abs=1e-12)
-    assert not hasattr(fused, 'no_such_attribute')              # missing stays an AttributeError
+    assert not hasattr(fused, 'no_such_attribute')  # missing stays an AttributeError
     assert FusedPredictor(KnownPredictor(DT), 0.5, H).marker == 'inner'
-

@@ -4,6 +4,7 @@ from the state and counted; reversed/duplicate stamps dropped and counted; gap r
 every predictor behind the same node name and topics; the oracle reads the model. Every spin
 loop is bounded by a wall-clock deadline.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,13 +20,18 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from wavecomp_common.config import ConfigError
-from wavecomp_common.contract import DATA_QOS, DECK_POSE_FILTERED, DECK_POSE_PREDICTED, DECK_POSE_TRUE, DIAG_QOS
-from wavecomp_common.pose import pose_to_vector, quat_from_rpy
-from wavecomp_common.time_utils import NS
-
 from wave_predictor.fusion import FusedPredictor
 from wave_predictor.nodes import NODE_NAME, PredictorNode
+from wavecomp_common.config import ConfigError
+from wavecomp_common.contract import (
+    DATA_QOS,
+    DECK_POSE_FILTERED,
+    DECK_POSE_PREDICTED,
+    DECK_POSE_TRUE,
+    DIAG_QOS,
+)
+from wavecomp_common.pose import pose_to_vector, quat_from_rpy
+from wavecomp_common.time_utils import NS
 
 DT_NS = 20_000_000
 T0_NS = 3 * NS
@@ -34,7 +40,9 @@ T0_NS = 3 * NS
 class Harness:
     """The node under test plus a peer that publishes deck poses and collects Paths/diagnostics."""
 
-    def __init__(self, ctx: object, predictor: str, overrides: list[Parameter] | None = None) -> None:
+    def __init__(
+        self, ctx: object, predictor: str, overrides: list[Parameter] | None = None
+    ) -> None:
         self.node = PredictorNode(predictor, context=ctx, parameter_overrides=overrides or [])
         self.peer = Node('predictor_test_peer', context=ctx)
         self.out: list[Path] = []
@@ -46,8 +54,12 @@ class Harness:
         self.ex = SingleThreadedExecutor(context=ctx)
         self.ex.add_node(self.node)
         self.ex.add_node(self.peer)
-        assert self.spin_until(lambda: self.pub.get_subscription_count() > 0
-                               and self.node.pub.get_subscription_count() > 0, 10.0)
+        assert self.spin_until(
+            lambda: (
+                self.pub.get_subscription_count() > 0 and self.node.pub.get_subscription_count() > 0
+            ),
+            10.0,
+        )
 
     def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
         end = time.monotonic() + timeout_s
@@ -63,18 +75,30 @@ class Harness:
             self.ex.spin_once(timeout_sec=0.02)
 
     @staticmethod
-    def pose(t_ns: int, xyz: tuple[float, float, float], rpy: tuple[float, float, float],
-             quat: tuple[float, ...] | None = None) -> PoseStamped:
+    def pose(
+        t_ns: int,
+        xyz: tuple[float, float, float],
+        rpy: tuple[float, float, float],
+        quat: tuple[float, ...] | None = None,
+    ) -> PoseStamped:
         m = PoseStamped()
         m.header.frame_id = 'world'
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, NS)
         m.pose.position.x, m.pose.position.y, m.pose.position.z = xyz
         q = quat if quat is not None else quat_from_rpy(*rpy)
-        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (float(v) for v in q)
+        m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w = (
+            float(v) for v in q
+        )
         return m
 
-    def send(self, t_ns: int, xyz: tuple[float, float, float], rpy: tuple[float, float, float],
-             quat: tuple[float, ...] | None = None, expect: bool = True) -> Path | None:
+    def send(
+        self,
+        t_ns: int,
+        xyz: tuple[float, float, float],
+        rpy: tuple[float, float, float],
+        quat: tuple[float, ...] | None = None,
+        expect: bool = True,
+    ) -> Path | None:
         n = len(self.out)
         self.pub.publish(self.pose(t_ns, xyz, rpy, quat))
         if expect:
@@ -100,6 +124,7 @@ def harness(ros_context: object) -> Iterator[Callable[..., Harness]]:
         h = Harness(ros_context, predictor, overrides)
         made.append(h)
         return h
+
     try:
         yield make
     finally:
@@ -123,33 +148,45 @@ def _hrp(path: Path) -> np.ndarray:
 
 
 @pytest.mark.parametrize('predictor', ['persistence', 'ar', 'fft_kalman'])
-def test_one_path_per_input_with_stamps_length_and_carried_pose(harness: Callable[..., Harness],
-                                                                 predictor: str) -> None:
+def test_one_path_per_input_with_stamps_length_and_carried_pose(
+    harness: Callable[..., Harness], predictor: str
+) -> None:
     # fusion_alpha = 1: the raw predictor, whose h = 0 pose is the newest input (forecast fusion
     # averages every horizon, h = 0 included: test_fusion.py)
-    h = harness(predictor, [Parameter('horizon_s', value=0.5), Parameter('path_dt_s', value=0.05),
-                            Parameter('fusion_alpha', value=1.0)])
+    h = harness(
+        predictor,
+        [
+            Parameter('horizon_s', value=0.5),
+            Parameter('path_dt_s', value=0.05),
+            Parameter('fusion_alpha', value=1.0),
+        ],
+    )
     assert h.node.get_name() == NODE_NAME
     for k in range(30):
         t_ns = T0_NS + k * DT_NS
         path = h.send(t_ns, *_sample(k))
         assert path is not None
         assert _ns(path.header.stamp) == t_ns and path.header.frame_id == 'world'
-        assert len(path.poses) == 11                                  # round(0.5 / 0.05) + 1
+        assert len(path.poses) == 11  # round(0.5 / 0.05) + 1
         for i, ps in enumerate(path.poses):
             assert _ns(ps.header.stamp) == t_ns + i * 50_000_000
             assert ps.header.frame_id == 'world'
         xyz, rpy = _sample(k)
         v = pose_to_vector(path.poses[-1].pose)
-        assert v[0] == pytest.approx(xyz[0]) and v[1] == pytest.approx(xyz[1]) and v[5] == pytest.approx(rpy[2])
-        v0 = pose_to_vector(path.poses[0].pose)        # h = 0 is the newest input (all three here)
+        assert (
+            v[0] == pytest.approx(xyz[0])
+            and v[1] == pytest.approx(xyz[1])
+            and v[5] == pytest.approx(rpy[2])
+        )
+        v0 = pose_to_vector(path.poses[0].pose)  # h = 0 is the newest input (all three here)
         assert v0[2] == pytest.approx(xyz[2], abs=1e-6) and v0[3] == pytest.approx(rpy[0], abs=1e-6)
     h.settle(0.1)
     assert len(h.out) == 30 and h.node.accepted == 30 and h.node.rejections.total == 0
 
 
 def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_state(
-        harness: Callable[..., Harness]) -> None:
+    harness: Callable[..., Harness],
+) -> None:
     h = harness('ar', [Parameter('horizon_s', value=0.2)])
     for k in range(200):
         h.send(T0_NS + k * DT_NS, *_sample(k))
@@ -159,7 +196,9 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
     xyz, rpy = _sample(200)
     path = h.send(t_last + DT_NS, (xyz[0], xyz[1], float('nan')), rpy)
     assert path is not None and _ns(path.header.stamp) == t_last + DT_NS
-    assert np.allclose(_hrp(path)[0], h.node.predictor.predict(np.array([DT_NS / NS]))[0], atol=1e-9)
+    assert np.allclose(
+        _hrp(path)[0], h.node.predictor.predict(np.array([DT_NS / NS]))[0], atol=1e-9
+    )
     # Inf and a zero quaternion: answered as well
     h.send(t_last + 2 * DT_NS, (math.inf, 0.0, 0.0), rpy)
     h.send(t_last + 3 * DT_NS, xyz, rpy, quat=(0.0, 0.0, 0.0, 0.0))
@@ -167,9 +206,15 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
     h.send(t_last, *_sample(199), expect=False)
     h.send(t_last + 3 * DT_NS, *_sample(203), expect=False)
     c = h.node.rejections.counts
-    assert (c['nan'], c['inf'], c['zero_quaternion'], c['out_of_order'], c['duplicate']) == (1, 1, 1, 1, 1)
+    assert (c['nan'], c['inf'], c['zero_quaternion'], c['out_of_order'], c['duplicate']) == (
+        1,
+        1,
+        1,
+        1,
+        1,
+    )
     assert h.node.coasted == 3 and h.node.accepted == 200
-    assert h.node.predictor.t_last == pytest.approx(t_last / NS)       # state untouched
+    assert h.node.predictor.t_last == pytest.approx(t_last / NS)  # state untouched
     # the stream continues normally
     path = h.send(t_last + 4 * DT_NS, *_sample(204))
     assert path is not None and np.all(np.isfinite(_hrp(path)))
@@ -178,13 +223,16 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
 
 def test_bad_first_sample_is_answered_with_an_empty_path(harness: Callable[..., Harness]) -> None:
     h = harness('persistence')
-    path = h.send(T0_NS, (0.0, 0.0, float('nan')), (0.0, 0.0, 0.0))     # lockstep: answered, no forecast
+    path = h.send(
+        T0_NS, (0.0, 0.0, float('nan')), (0.0, 0.0, 0.0)
+    )  # lockstep: answered, no forecast
     assert path is not None and path.poses == [] and _ns(path.header.stamp) == T0_NS
     assert h.node.rejections.counts['nan'] == 1 and h.node.empty_paths == 1
 
 
 def test_invalid_input_coasts_on_the_model_then_gives_up_with_empty_paths(
-        harness: Callable[..., Harness]) -> None:
+    harness: Callable[..., Harness],
+) -> None:
     """All-NaN samples (the filter's answer to a frozen or invalid sensor): open-loop forecasts for
     coast_limit_s after the last good sample, then empty Paths; a good sample ends the outage."""
     h = harness('ar', [Parameter('horizon_s', value=0.2), Parameter('coast_limit_s', value=0.1)])
@@ -192,51 +240,83 @@ def test_invalid_input_coasts_on_the_model_then_gives_up_with_empty_paths(
         h.send(T0_NS + k * DT_NS, *_sample(k))
     t_last = T0_NS + 199 * DT_NS
     nan3 = (float('nan'),) * 3
-    paths = [h.send(t_last + i * DT_NS, nan3, (0.0, 0.0, 0.0), quat=(float('nan'),) * 4) for i in range(1, 9)]
-    assert all(p is not None and _ns(p.header.stamp) == t_last + (i + 1) * DT_NS for i, p in enumerate(paths))
+    paths = [
+        h.send(t_last + i * DT_NS, nan3, (0.0, 0.0, 0.0), quat=(float('nan'),) * 4)
+        for i in range(1, 9)
+    ]
+    assert all(
+        p is not None and _ns(p.header.stamp) == t_last + (i + 1) * DT_NS
+        for i, p in enumerate(paths)
+    )
     # 1..5 ticks (≤ 0.1 s) after the last good sample: the model's own forecast that far ahead
     for i, p in enumerate(paths[:5], start=1):
         expected = h.node.predictor.predict(np.array([i * DT_NS / NS]))[0]
         np.testing.assert_allclose(_hrp(p)[0], expected, atol=1e-9)
-    assert all(p.poses == [] for p in paths[5:])                       # beyond: no forecast
+    assert all(p.poses == [] for p in paths[5:])  # beyond: no forecast
     assert h.node.coasted == 5 and h.node.empty_paths == 3 and h.node.accepted == 200
     path = h.send(t_last + 9 * DT_NS, *_sample(209))
     assert path is not None and len(path.poses) > 0 and np.all(np.isfinite(_hrp(path)))
 
 
 def test_gap_reinitialises_and_says_so(harness: Callable[..., Harness]) -> None:
-    h = harness('fft_kalman', [Parameter('gap_reset_s', value=0.5), Parameter('min_window_s', value=2.0)])
+    h = harness(
+        'fft_kalman', [Parameter('gap_reset_s', value=0.5), Parameter('min_window_s', value=2.0)]
+    )
     for k in range(150):
         h.send(T0_NS + k * DT_NS, *_sample(k))
     assert h.node.predictor.healthy
-    h.send(T0_NS + 150 * DT_NS + NS, *_sample(200))                    # 1 s gap > 0.5 s
+    h.send(T0_NS + 150 * DT_NS + NS, *_sample(200))  # 1 s gap > 0.5 s
     assert h.node.gap_resets == 1 and not h.node.predictor.healthy
     assert h.node.predictor.n_updates == 1
-    assert h.spin_until(lambda: any('re-initialised' in s.message for d in h.diag for s in d.status), 5.0)
+    assert h.spin_until(
+        lambda: any('re-initialised' in s.message for d in h.diag for s in d.status), 5.0
+    )
 
 
-def test_diagnostics_report_rejections_health_and_frequencies(harness: Callable[..., Harness]) -> None:
-    h = harness('fft_kalman', [Parameter('min_window_s', value=2.0), Parameter('diagnostics_period_s', value=0.1)])
+def test_diagnostics_report_rejections_health_and_frequencies(
+    harness: Callable[..., Harness],
+) -> None:
+    h = harness(
+        'fft_kalman',
+        [Parameter('min_window_s', value=2.0), Parameter('diagnostics_period_s', value=0.1)],
+    )
     for k in range(600):
         h.send(T0_NS + k * DT_NS, *_sample(k))
     h.send(T0_NS, *_sample(0), expect=False)
-    assert h.spin_until(lambda: any(
-        {kv.key for kv in s.values} >= {'healthy', 'rejected.out_of_order', 'frequencies_hz.heave'}
-        for d in h.diag for s in d.status), 5.0)
+    assert h.spin_until(
+        lambda: any(
+            {kv.key for kv in s.values}
+            >= {'healthy', 'rejected.out_of_order', 'frequencies_hz.heave'}
+            for d in h.diag
+            for s in d.status
+        ),
+        5.0,
+    )
     vals = {kv.key: kv.value for kv in h.diag[-1].status[0].values}
     assert vals['predictor'] == 'fft_kalman'
     f_heave = [float(f) for f in vals['frequencies_hz.heave'].split(',')]
     assert min(abs(f - 0.2) for f in f_heave) < 0.05
 
 
-def test_oracle_node_forecasts_the_model_and_reads_the_truth(harness: Callable[..., Harness]) -> None:
+def test_oracle_node_forecasts_the_model_and_reads_the_truth(
+    harness: Callable[..., Harness],
+) -> None:
     pytest.importorskip('wave_sim.ship')
     from wave_sim.sea import SeaConfig
     from wave_sim.ship import DeckMotionModel, ShipConfig
-    h = harness('oracle', [Parameter('seed', value=7), Parameter('input_delay_s', value=0.1),
-                           Parameter('horizon_s', value=0.4), Parameter('path_dt_s', value=0.02),
-                           Parameter('sea.preset', value='beaufort_5')])
+
+    h = harness(
+        'oracle',
+        [
+            Parameter('seed', value=7),
+            Parameter('input_delay_s', value=0.1),
+            Parameter('horizon_s', value=0.4),
+            Parameter('path_dt_s', value=0.02),
+            Parameter('sea.preset', value='beaufort_5'),
+        ],
+    )
     from wave_sim.wave_platform import WavePlatformLimits, WavePlatformReference
+
     model = DeckMotionModel(SeaConfig(preset='beaufort_5'), ShipConfig(), 7)
     # the deck wave_sim realises: the model through its wave platform (Table 1, 250 Hz physics),
     # reset to the model at t = 0; at Beaufort 5 the 0.5 m/s heave limit binds
@@ -251,7 +331,9 @@ def test_oracle_node_forecasts_the_model_and_reads_the_truth(harness: Callable[.
 
     t_ns = 10 * NS
     truth = realised(np.array([t_ns / NS]))[0]
-    true_msg = h.pose(t_ns, (0.0, 0.0, float(truth[0]) + 0.05), (float(truth[1]), float(truth[2]), 0.0))
+    true_msg = h.pose(
+        t_ns, (0.0, 0.0, float(truth[0]) + 0.05), (float(truth[1]), float(truth[2]), 0.0)
+    )
     h.pub_true.publish(true_msg)
     assert h.spin_until(lambda: h.node.truth_samples == 1)
     path = h.send(t_ns, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -259,20 +341,32 @@ def test_oracle_node_forecasts_the_model_and_reads_the_truth(harness: Callable[.
     hs = np.arange(len(path.poses)) * 0.02
     want = realised(t_ns / NS + hs - 0.1)
     got = _hrp(path)
-    assert np.allclose(got[:, 0], want[:, 0] + 0.05, atol=1e-9)         # offset from /deck/pose_true
+    assert np.allclose(got[:, 0], want[:, 0] + 0.05, atol=1e-9)  # offset from /deck/pose_true
     assert np.allclose(got[:, 1:], want[:, 1:], atol=1e-6)
-    assert np.abs(want[:, 0] - model.motion(t_ns / NS + hs - 0.1)[:, 0]).max() > 1e-3   # the limits matter here
+    assert (
+        np.abs(want[:, 0] - model.motion(t_ns / NS + hs - 0.1)[:, 0]).max() > 1e-3
+    )  # the limits matter here
     assert any('ORACLE' in s.message for d in h.diag for s in d.status) or h.spin_until(
-        lambda: any('ORACLE' in s.message for d in h.diag for s in d.status), 3.0)
+        lambda: any('ORACLE' in s.message for d in h.diag for s in d.status), 3.0
+    )
 
 
-@pytest.mark.parametrize(('name', 'value', 'field'), [
-    ('horizon_s', -1.0, 'horizon_s'), ('path_dt_s', 0.0, 'path_dt_s'), ('window_s', 1.0, 'window_s'),
-    ('n_harmonics', 0, 'n_harmonics'),
-])
-def test_parameter_errors_name_the_field(ros_context: object, name: str, value: object, field: str) -> None:
+@pytest.mark.parametrize(
+    ('name', 'value', 'field'),
+    [
+        ('horizon_s', -1.0, 'horizon_s'),
+        ('path_dt_s', 0.0, 'path_dt_s'),
+        ('window_s', 1.0, 'window_s'),
+        ('n_harmonics', 0, 'n_harmonics'),
+    ],
+)
+def test_parameter_errors_name_the_field(
+    ros_context: object, name: str, value: object, field: str
+) -> None:
     with pytest.raises(ConfigError, match=field):
-        PredictorNode('fft_kalman', context=ros_context, parameter_overrides=[Parameter(name, value=value)])
+        PredictorNode(
+            'fft_kalman', context=ros_context, parameter_overrides=[Parameter(name, value=value)]
+        )
 
 
 def test_unknown_predictor_is_a_config_error(ros_context: object) -> None:
@@ -280,22 +374,30 @@ def test_unknown_predictor_is_a_config_error(ros_context: object) -> None:
         PredictorNode('ls_ar_ref', context=ros_context)
 
 
-def test_the_node_wraps_its_predictor_when_fusion_alpha_is_below_one(harness: Callable[..., Harness]) -> None:
+def test_the_node_wraps_its_predictor_when_fusion_alpha_is_below_one(
+    harness: Callable[..., Harness],
+) -> None:
     # persistence (R_k(h) = y_k for every h) fused with alpha, heave 0 at tick -1 then 1 from
     # tick 0 on: S_k(h_j) = 1 - beta^(k+1) while j + k < J (the oldest term is tick -1's 0),
     # exactly 1 once j + k >= J (every term, the far end's R_k(H) included, is after the step)
     alpha = 0.5
-    h = harness('persistence', [Parameter('fusion_alpha', value=alpha), Parameter('horizon_s', value=0.2),
-                                Parameter('path_dt_s', value=0.02)])
+    h = harness(
+        'persistence',
+        [
+            Parameter('fusion_alpha', value=alpha),
+            Parameter('horizon_s', value=0.2),
+            Parameter('path_dt_s', value=0.02),
+        ],
+    )
     assert isinstance(h.node.predictor, FusedPredictor) and h.node.predictor.alpha == alpha
     assert h.node.predictor.name == 'persistence' and h.node.predictor_name == 'persistence'
     h.send(T0_NS - DT_NS, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     for k in range(3):
         path = h.send(T0_NS + k * DT_NS, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))
     assert path is not None
-    heave = np.array([pose_to_vector(ps.pose)[2] for ps in path.poses])     # k = 2, horizons 0..0.2 s
+    heave = np.array([pose_to_vector(ps.pose)[2] for ps in path.poses])  # k = 2, horizons 0..0.2 s
     j = np.arange(heave.size)
-    want = np.where(j + 2 < 10, 1.0 - (1 - alpha) ** 3, 1.0)   # J = 0.2 s / 0.02 s = 10, k = 2
+    want = np.where(j + 2 < 10, 1.0 - (1 - alpha) ** 3, 1.0)  # J = 0.2 s / 0.02 s = 10, k = 2
     np.testing.assert_allclose(heave, want, rtol=0, atol=1e-12)
     assert h.node.diagnostics_values()['predictor'] == 'persistence'
 

@@ -4,6 +4,7 @@ The reference here is wave_sim's own WavePlatformReference, run the simulator's 
 deck target at t = 0, one ``step`` per physics step through the targets of each control tick), so
 the oracle is an upper bound of the deck the simulator realises (issue 13 item 4).
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -14,33 +15,35 @@ import pytest
 
 pytest.importorskip('wave_sim.wave_platform')
 
+from wave_predictor.oracle import PlatformReplica  # noqa: E402
+from wave_predictor.registry import OracleScenario, OracleWorld, make_predictor  # noqa: E402
 from wave_sim.sea import SeaConfig  # noqa: E402
 from wave_sim.ship import DeckMotionModel, ShipConfig  # noqa: E402
 from wave_sim.wave_platform import HeaveStep, WavePlatformLimits, WavePlatformReference  # noqa: E402
 from wavecomp_common.config import ConfigError  # noqa: E402
 
-from wave_predictor.oracle import PlatformReplica  # noqa: E402
-from wave_predictor.registry import OracleScenario, OracleWorld, make_predictor  # noqa: E402
-
 NS = 1_000_000_000
 CONTROL_HZ, PHYSICS_HZ = 50.0, 250.0
 DT, H = 1.0 / CONTROL_HZ, 1.0 / PHYSICS_HZ
-GENEROUS = WavePlatformLimits(heave_max_m=10.0, angle_max_deg=60.0, heave_speed_max_mps=10.0,
-                              angle_rate_max_dps=360.0)
+GENEROUS = WavePlatformLimits(
+    heave_max_m=10.0, angle_max_deg=60.0, heave_speed_max_mps=10.0, angle_rate_max_dps=360.0
+)
 
 
-def sim_reference(target: object, limits: WavePlatformLimits, t_end_s: float) -> tuple[np.ndarray, np.ndarray]:
+def sim_reference(
+    target: object, limits: WavePlatformLimits, t_end_s: float
+) -> tuple[np.ndarray, np.ndarray]:
     """wave_sim_node's way: reset at t = 0 to the target, then per tick k the substep targets at
     t0 + h·(1..S), t0 = k·dt from integer nanoseconds, each through one ``step`` of the reference."""
     ref = WavePlatformReference(limits, H)
-    ref.reset(target.motion(0.0))                  # type: ignore[attr-defined]
+    ref.reset(target.motion(0.0))  # type: ignore[attr-defined]
     substeps = int(round(PHYSICS_HZ / CONTROL_HZ))
     dt_ns = int(round(NS / CONTROL_HZ))
     times, out = [0.0], [ref.hrp]
     for k in range(int(round(t_end_s * CONTROL_HZ))):
         t0 = k * dt_ns / NS
         tt = t0 + H * np.arange(1, substeps + 1)
-        for t, g in zip(tt, target.motion(tt)):     # type: ignore[attr-defined]
+        for t, g in zip(tt, target.motion(tt)):  # type: ignore[attr-defined]
             times.append(float(t))
             out.append(ref.step(g)[0])
     return np.array(times), np.array(out)
@@ -50,15 +53,17 @@ def interp(times: np.ndarray, hrp: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(t, times, hrp[:, i]) for i in range(3)])
 
 
-def stream(oracle: object, t_end_s: float, horizons: np.ndarray, every: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def stream(
+    oracle: object, t_end_s: float, horizons: np.ndarray, every: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """Feed the oracle at 50 Hz from t = 0 and forecast at every ``every``-th tick: (times, forecasts)."""
     ts, fc = [], []
     for k in range(int(round(t_end_s * CONTROL_HZ))):
         t = k * DT
-        oracle.update(t, np.zeros(3))               # type: ignore[attr-defined]
+        oracle.update(t, np.zeros(3))  # type: ignore[attr-defined]
         if k % every == 0:
             ts.append(t)
-            fc.append(oracle.predict(horizons))     # type: ignore[attr-defined]
+            fc.append(oracle.predict(horizons))  # type: ignore[attr-defined]
     return np.array(ts), np.array(fc)
 
 
@@ -66,8 +71,14 @@ def test_where_the_limits_bind_the_forecast_is_the_simulator_s_limited_reference
     # Beaufort 5: the 0.5 m/s heave speed limit of Table 1 binds; the input lags by a fractional delay
     model = DeckMotionModel(SeaConfig(preset='beaufort_5'), ShipConfig(), 2)
     delay = 0.0327
-    oracle = make_predictor('oracle', DT, model=model, platform=WavePlatformLimits(), physics_hz=PHYSICS_HZ,
-                            input_delay_s=delay)
+    oracle = make_predictor(
+        'oracle',
+        DT,
+        model=model,
+        platform=WavePlatformLimits(),
+        physics_hz=PHYSICS_HZ,
+        input_delay_s=delay,
+    )
     hs = np.arange(51) * 0.02
     ts, fc = stream(oracle, 40.0, hs, every=7)
     times, hrp = sim_reference(model, WavePlatformLimits(), 41.5)
@@ -76,28 +87,38 @@ def test_where_the_limits_bind_the_forecast_is_the_simulator_s_limited_reference
     # and the limits matter: the unlimited model is centimetres away where the platform clips
     unlimited = np.array([model.motion(np.maximum(t + hs - delay, 0.0)) for t in ts])
     assert np.abs(unlimited[..., 0] - want[..., 0]).max() > 0.02
-    assert oracle.stats()['platform_clips']['heave_speed'] > 0 and oracle.stats()['platform_limited']
+    assert (
+        oracle.stats()['platform_clips']['heave_speed'] > 0 and oracle.stats()['platform_limited']
+    )
 
 
 def test_a_tight_heave_speed_limit_and_the_truth_offset() -> None:
     lim = WavePlatformLimits(heave_speed_max_mps=0.05, angle_rate_max_dps=1.0)
     model = DeckMotionModel(SeaConfig(), ShipConfig(), 5)
-    oracle = make_predictor('oracle', DT, model=model, platform=lim, physics_hz=PHYSICS_HZ, input_delay_s=0.0)
+    oracle = make_predictor(
+        'oracle', DT, model=model, platform=lim, physics_hz=PHYSICS_HZ, input_delay_s=0.0
+    )
     times, hrp = sim_reference(model, lim, 21.5)
     hs = np.array([0.0, 0.013, 0.5, 1.0])
     oracle.update(20.0, np.zeros(3))
     # δ = truth − r(t): the PyBullet deck's tracking error (here a made-up 1 mm / 1 mrad)
     offset = np.array([0.001, -0.001, 0.0005])
     oracle.observe_truth(20.0, interp(times, hrp, np.array([20.0]))[0] + offset)
-    np.testing.assert_allclose(oracle.predict(hs), interp(times, hrp, 20.0 + hs) + offset, rtol=0, atol=1e-12)
-    assert np.abs(hrp[:, 0]).max() < 0.5 * np.abs(model.motion(times)[:, 0]).max()   # the limit binds hard
+    np.testing.assert_allclose(
+        oracle.predict(hs), interp(times, hrp, 20.0 + hs) + offset, rtol=0, atol=1e-12
+    )
+    assert (
+        np.abs(hrp[:, 0]).max() < 0.5 * np.abs(model.motion(times)[:, 0]).max()
+    )  # the limit binds hard
 
 
 def test_with_generous_limits_the_forecast_is_the_unlimited_one() -> None:
     model = DeckMotionModel(SeaConfig(), ShipConfig(), 3)
     hs = np.arange(51) * 0.02
-    limited = make_predictor('oracle', DT, model=model, platform=GENEROUS, physics_hz=PHYSICS_HZ, input_delay_s=0.04)
-    old = make_predictor('oracle', DT, seed=3, input_delay_s=0.04)          # no platform: the model itself
+    limited = make_predictor(
+        'oracle', DT, model=model, platform=GENEROUS, physics_hz=PHYSICS_HZ, input_delay_s=0.04
+    )
+    old = make_predictor('oracle', DT, seed=3, input_delay_s=0.04)  # no platform: the model itself
     ts, a = stream(limited, 12.0, hs, every=9)
     _, b = stream(old, 12.0, hs, every=9)
     # every forecast time t + h − 0.04 lies on the 4 ms grid, where r = g to rounding (from t = 0 on:
@@ -117,13 +138,21 @@ def test_with_generous_limits_the_forecast_is_the_unlimited_one() -> None:
 def test_step_scenario_forecasts_the_rate_limited_ramp() -> None:
     # wave_sim: HeaveStep(0.3 m at 2 s) through Table 1's 0.5 m/s: the first grid point at the step
     # moves 2 mm, so on and between grid points r(t) = clip(0.5 (t − 2 + h), 0, 0.3)
-    oracle = make_predictor('oracle', DT, scenario=OracleScenario('step', 0.3, 2.0),
-                            platform=WavePlatformLimits(), physics_hz=PHYSICS_HZ, input_delay_s=0.01)
+    oracle = make_predictor(
+        'oracle',
+        DT,
+        scenario=OracleScenario('step', 0.3, 2.0),
+        platform=WavePlatformLimits(),
+        physics_hz=PHYSICS_HZ,
+        input_delay_s=0.01,
+    )
     oracle.update(1.5, np.zeros(3))
     hs = np.linspace(0.0, 1.5, 151)
     got = oracle.predict(hs)
     t = 1.5 + hs - 0.01
-    np.testing.assert_allclose(got[:, 0], np.clip(0.5 * (t - 2.0 + H), 0.0, 0.3), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        got[:, 0], np.clip(0.5 * (t - 2.0 + H), 0.0, 0.3), rtol=0, atol=1e-12
+    )
     np.testing.assert_array_equal(got[:, 1:], 0.0)
     times, hrp = sim_reference(HeaveStep(0.3, 2.0), WavePlatformLimits(), 3.5)
     np.testing.assert_allclose(got, interp(times, hrp, t), rtol=0, atol=1e-12)
@@ -137,10 +166,16 @@ def test_the_replica_keeps_a_short_history_and_re_runs_when_asked_older() -> Non
     np.testing.assert_allclose(rep.at(q), interp(times, hrp, q), rtol=0, atol=1e-12)
     rep.forget_before(9.9)
     assert rep.newest_index * H >= 9.9 and rep.restarts == 0
-    np.testing.assert_allclose(rep.at(np.array([9.2])), interp(times, hrp, np.array([9.2])), rtol=0, atol=1e-12)
-    np.testing.assert_allclose(rep.at(np.array([3.0])), interp(times, hrp, np.array([3.0])), rtol=0, atol=1e-12)
-    assert rep.restarts == 1                                    # 3.0 s was older than the 1 s history
-    np.testing.assert_allclose(rep.at(np.array([-1.0])), hrp[:1], rtol=0, atol=0)   # before t = 0: r_0
+    np.testing.assert_allclose(
+        rep.at(np.array([9.2])), interp(times, hrp, np.array([9.2])), rtol=0, atol=1e-12
+    )
+    np.testing.assert_allclose(
+        rep.at(np.array([3.0])), interp(times, hrp, np.array([3.0])), rtol=0, atol=1e-12
+    )
+    assert rep.restarts == 1  # 3.0 s was older than the 1 s history
+    np.testing.assert_allclose(
+        rep.at(np.array([-1.0])), hrp[:1], rtol=0, atol=0
+    )  # before t = 0: r_0
 
 
 def test_oracle_options_are_checked() -> None:

@@ -4,6 +4,7 @@ Importing the package sets ``OPENBLAS_NUM_THREADS=1`` (unless already set) befor
 the predictors work on tiny matrices (DARE of 2N+1 ≤ 65 states), where BLAS threads only add
 contention — measured 4-5x slower DARE solves on this shared 2-core machine.
 """
+
 from __future__ import annotations
 
 import os as _os
@@ -13,12 +14,19 @@ _os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from typing import Any as _Any  # noqa: E402 (after the BLAS thread setting)
 
 _API = {
-    'Predictor': 'wave_predictor.base', 'PredictorError': 'wave_predictor.base',
-    'make_predictor': 'wave_predictor.registry', 'PREDICTORS': 'wave_predictor.registry',
-    'node_parameters': 'wave_predictor.registry', 'PredictorNodeConfig': 'wave_predictor.registry',
-    'FftKalmanConfig': 'wave_predictor.fft_kalman', 'FftKalmanPredictor': 'wave_predictor.fft_kalman',
-    'ArConfig': 'wave_predictor.ar', 'ArPredictor': 'wave_predictor.ar', 'LsArReference': 'wave_predictor.ar',
-    'PersistencePredictor': 'wave_predictor.persistence', 'OraclePredictor': 'wave_predictor.oracle',
+    'Predictor': 'wave_predictor.base',
+    'PredictorError': 'wave_predictor.base',
+    'make_predictor': 'wave_predictor.registry',
+    'PREDICTORS': 'wave_predictor.registry',
+    'node_parameters': 'wave_predictor.registry',
+    'PredictorNodeConfig': 'wave_predictor.registry',
+    'FftKalmanConfig': 'wave_predictor.fft_kalman',
+    'FftKalmanPredictor': 'wave_predictor.fft_kalman',
+    'ArConfig': 'wave_predictor.ar',
+    'ArPredictor': 'wave_predictor.ar',
+    'LsArReference': 'wave_predictor.ar',
+    'PersistencePredictor': 'wave_predictor.persistence',
+    'OraclePredictor': 'wave_predictor.oracle',
     'OracleConfig': 'wave_predictor.oracle',
 }
 __all__ = sorted(_API)
@@ -28,5 +36,6 @@ def __getattr__(name: str) -> _Any:
     """Lazy public API (``from wave_predictor import make_predictor``) without import-time cost."""
     if name in _API:
         import importlib
+
         return getattr(importlib.import_module(_API[name]), name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -3,6 +3,7 @@
 The orchestrator starts every predictor this way (same node name and topics for all of them);
 the console scripts fft_kalman_node, ar_node, persistence_node and oracle_node do the same.
 """
+
 from __future__ import annotations
 
 import sys
@@ -16,10 +17,12 @@ def main(argv: list[str] | None = None) -> int:
     if '--predictor' in argv:
         i = argv.index('--predictor')
         if i + 1 >= len(argv):
-            print('usage: python -m wave_predictor --predictor NAME [--ros-args ...]', file=sys.stderr)
+            print(
+                'usage: python -m wave_predictor --predictor NAME [--ros-args ...]', file=sys.stderr
+            )
             return 2
         name = argv[i + 1]
-        del argv[i:i + 2]
+        del argv[i : i + 2]
     return _main(name, argv)
 
 

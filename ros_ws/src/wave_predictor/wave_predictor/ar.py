@@ -24,6 +24,7 @@ Model, per channel, on a grid of step ``Δ = D·dt`` (``D`` = decimation)::
 :class:`LsArReference` is the independent check of the issue: ordinary least squares fitted once
 on a training record (the first half) and then frozen.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -31,21 +32,28 @@ from typing import Any
 
 import numpy as np
 
-from wavecomp_common.config import param, validate
-
 from wave_predictor.base import GridInterpolator, Predictor, PredictorError, RingBuffer
+from wavecomp_common.config import param, validate
 
 
 @dataclasses.dataclass(frozen=True)
 class ArConfig:
     """Tunables of :class:`ArPredictor`."""
 
-    order_s: float = param(45.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)')
+    order_s: float = param(
+        45.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)'
+    )
     order: int = param(0, 0, 512, '', 'AR order p on the decimated grid; 0 = from order_s')
-    fit_rate_hz: float = param(2.0, 0.05, 1000.0, 'Hz', 'rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1)')
-    memory_s: float = param(1800.0, 1.0, 1e6, 's', 'RLS forgetting time constant: λ = exp(−Δ/memory_s)')
+    fit_rate_hz: float = param(
+        2.0, 0.05, 1000.0, 'Hz', 'rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1)'
+    )
+    memory_s: float = param(
+        1800.0, 1.0, 1e6, 's', 'RLS forgetting time constant: λ = exp(−Δ/memory_s)'
+    )
     p0: float = param(100.0, 1e-6, 1e9, '', 'initial RLS covariance, relative to 1/variance')
-    max_horizon_s: float = param(10.0, 0.1, 600.0, 's', 'longest horizon the forecast matrix covers')
+    max_horizon_s: float = param(
+        10.0, 0.1, 600.0, 's', 'longest horizon the forecast matrix covers'
+    )
     clip_sigma: float = param(6.0, 1.0, 1e3, '', 'forecasts clipped to mean ± clip_sigma·std')
     n_interp_past: int = param(4, 1, 64, '', 'past grid samples the interpolating spline uses')
 
@@ -57,7 +65,9 @@ class ArConfig:
 class LsArConfig(ArConfig):
     """Config of the batch LS reference: the issue's AR(30 s) (forgetting fields unused)."""
 
-    order_s: float = param(30.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)')
+    order_s: float = param(
+        30.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)'
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,8 +80,12 @@ class ArShortConfig(ArConfig):
     ``ar`` (45 s on 2 Hz) and 0.093 / 0.10 / 0.099 for fft_kalman (docs/predictors.md).
     """
 
-    order_s: float = param(10.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)')
-    fit_rate_hz: float = param(10.0, 0.05, 1000.0, 'Hz', 'rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1)')
+    order_s: float = param(
+        10.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)'
+    )
+    fit_rate_hz: float = param(
+        10.0, 0.05, 1000.0, 'Hz', 'rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1)'
+    )
 
 
 def ar_grid(sample_dt_s: float, cfg: ArConfig) -> tuple[int, int]:
@@ -92,10 +106,10 @@ def forecast_matrix(a: np.ndarray, n_steps: int) -> np.ndarray:
     """
     m, p = a.shape
     g = np.zeros((m, p + n_steps, p))
-    g[:, :p] = np.eye(p)[::-1]                        # g[:, p-j] = e_{j-1}: oldest lag first
-    a_rev = a[:, ::-1]                                # a_p .. a_1 to match the oldest-first rows
+    g[:, :p] = np.eye(p)[::-1]  # g[:, p-j] = e_{j-1}: oldest lag first
+    a_rev = a[:, ::-1]  # a_p .. a_1 to match the oldest-first rows
     for k in range(n_steps):
-        g[:, p + k] = np.einsum('mj,mjq->mq', a_rev, g[:, k:k + p])
+        g[:, p + k] = np.einsum('mj,mjq->mq', a_rev, g[:, k : k + p])
     return g[:, p:]
 
 
@@ -175,14 +189,14 @@ class _ArForecaster(Predictor):
         if self._f is None:
             self._f = forecast_matrix(self._a, self._n_steps)
         npast = self.config.n_interp_past
-        past = self._buf.strided(self.order + npast - 1, self.decimation) - self._mu   # newest first
-        phi = past[:self.order]                                                     # (p, m)
-        fc = np.einsum('mkp,pm->km', self._f, phi)                                  # (K, m)
+        past = self._buf.strided(self.order + npast - 1, self.decimation) - self._mu  # newest first
+        phi = past[: self.order]  # (p, m)
+        fc = np.einsum('mkp,pm->km', self._f, phi)  # (K, m)
         sd = np.sqrt(self._var)
         lim = self.config.clip_sigma * sd
         self._clipped = bool(np.any(np.abs(fc) > lim))
         fc = np.clip(fc, -lim, lim)
-        grid = np.concatenate([past[:npast][::-1], fc], axis=0)                     # (npast+K, m)
+        grid = np.concatenate([past[:npast][::-1], fc], axis=0)  # (npast+K, m)
         out = self._interp.weights(horizons_s) @ grid + self._mu
         out[horizons_s == 0.0] = self._y_last
         return out
@@ -198,11 +212,13 @@ class ArPredictor(_ArForecaster):
 
     name = 'ar'
 
-    def __init__(self, sample_dt_s: float, config: ArConfig | None = None, name: str = 'ar') -> None:
+    def __init__(
+        self, sample_dt_s: float, config: ArConfig | None = None, name: str = 'ar'
+    ) -> None:
         super().__init__(sample_dt_s, config)
-        self.name = name                        # 'ar' or a tuned variant's registry name ('ar_short')
+        self.name = name  # 'ar' or a tuned variant's registry name ('ar_short')
         self._lam = float(np.exp(-self.step_s / self.config.memory_s))
-        self._alpha = 1.0 - self._lam          # exponential mean/variance weight per update
+        self._alpha = 1.0 - self._lam  # exponential mean/variance weight per update
         self._n_rls = 0
 
     def _clear(self, m: int) -> None:
@@ -227,8 +243,8 @@ class ArPredictor(_ArForecaster):
             self._mu = hist.mean(axis=0)
             self._var = np.maximum(hist.var(axis=0), 1e-12)
             self._p = (self.config.p0 / self._var)[:, None, None] * np.eye(self.order)[None]
-        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu     # newest first
-        target, phi = reg[0], reg[1:].T                                          # (m,), (m, p)
+        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
+        target, phi = reg[0], reg[1:].T  # (m,), (m, p)
         lam = self._lam
         pphi = np.einsum('mpq,mq->mp', self._p, phi)
         den = lam + np.einsum('mp,mp->m', phi, pphi)
@@ -275,7 +291,9 @@ class LsArReference(_ArForecaster):
 
     name = 'ls_ar_ref'
 
-    def __init__(self, sample_dt_s: float, training: np.ndarray, config: ArConfig | None = None) -> None:
+    def __init__(
+        self, sample_dt_s: float, training: np.ndarray, config: ArConfig | None = None
+    ) -> None:
         super().__init__(sample_dt_s, config or LsArConfig())
         tr = np.asarray(training, dtype=float)
         tr = tr[:, None] if tr.ndim == 1 else tr
@@ -289,7 +307,11 @@ class LsArReference(_ArForecaster):
             if m != self._train_a.shape[0]:
                 msg = f'ls_ar_ref was trained on {self._train_a.shape[0]} channels, got {m}'
                 raise PredictorError(msg)
-            self._a, self._mu, self._var = self._train_a.copy(), self._train_mu.copy(), self._train_var.copy()
+            self._a, self._mu, self._var = (
+                self._train_a.copy(),
+                self._train_mu.copy(),
+                self._train_var.copy(),
+            )
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
         self._append(y, dt_s)
@@ -297,4 +319,3 @@ class LsArReference(_ArForecaster):
     @property
     def healthy(self) -> bool:
         return bool(self._m > 0 and self._ready and not self._clipped)
-

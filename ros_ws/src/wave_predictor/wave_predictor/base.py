@@ -6,6 +6,7 @@ m = 3: ``[heave_m, roll_rad, pitch_rad]``, DESIGN.md §4). It is fed one sample 
 :meth:`Predictor.predict`. Nothing here imports ``rclpy``: the same objects run inside the ROS
 node (:mod:`wave_predictor.nodes`) and in the offline evaluator (:mod:`wave_predictor.evaluate`).
 """
+
 from __future__ import annotations
 
 import abc
@@ -110,8 +111,12 @@ class Predictor(abc.ABC):
 
     def stats(self) -> dict[str, Any]:
         """Diagnostic counters (JSON-able)."""
-        return {'predictor': self.name, 'healthy': self.healthy, 'n_updates': self.n_updates,
-                't_last_s': self._t_last}
+        return {
+            'predictor': self.name,
+            'healthy': self.healthy,
+            'n_updates': self.n_updates,
+            't_last_s': self._t_last,
+        }
 
     # -- helpers -----------------------------------------------------------------------------
     @property
@@ -158,7 +163,7 @@ class RingBuffer:
         """The newest ``min(n, size)`` rows, oldest first: (n, m) view."""
         n = min(int(n), self.size)
         j = self._i + self.capacity
-        return self._data[j - n + 1:j + 1]
+        return self._data[j - n + 1 : j + 1]
 
     def strided(self, n: int, stride: int) -> np.ndarray:
         """Rows newest, newest-stride, ...: (n, m) view, newest FIRST ((n-1)*stride < capacity)."""
@@ -167,7 +172,7 @@ class RingBuffer:
         if start < 0:
             msg = f'strided({n}, {stride}) exceeds the buffer capacity {self.capacity}'
             raise PredictorError(msg)
-        return self._data[start:j + 1:stride][::-1]
+        return self._data[start : j + 1 : stride][::-1]
 
     def clear(self) -> None:
         self._data[:] = 0.0

@@ -6,6 +6,7 @@ poses). Re-identification (fft_kalman's FFT, peak search, hand-over and DARE eve
 ``update_period_s``) and the AR's RLS steps fall on some samples only; the mean over the run is
 the amortised cost. The first ``--warmup-s`` (buffers filling) are not timed.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -18,8 +19,15 @@ from wave_predictor.registry import make_predictor
 TARGET_US = {'fft_kalman': 500.0}
 
 
-def bench(names: list[str], rate_hz: float = 100.0, duration_s: float = 180.0, warmup_s: float = 60.0,
-          horizon_s: float = 1.0, path_dt_s: float = 0.02, seed: int = 1) -> dict[str, dict[str, float]]:
+def bench(
+    names: list[str],
+    rate_hz: float = 100.0,
+    duration_s: float = 180.0,
+    warmup_s: float = 60.0,
+    horizon_s: float = 1.0,
+    path_dt_s: float = 0.02,
+    seed: int = 1,
+) -> dict[str, dict[str, float]]:
     """{name: {mean_us, best_block_us, p50_us, p99_us, max_us, update_mean_us}} per sample.
 
     ``best_block_us`` is the lowest mean over six equal blocks of the timed span (each still
@@ -28,6 +36,7 @@ def bench(names: list[str], rate_hz: float = 100.0, duration_s: float = 180.0, w
     """
     from wave_sim.sea import SeaConfig
     from wave_sim.ship import DeckMotionModel, ShipConfig
+
     model = DeckMotionModel(SeaConfig(), ShipConfig(), seed)
     dt = 1.0 / rate_hz
     t = np.arange(int(round((warmup_s + duration_s) * rate_hz))) * dt
@@ -50,15 +59,22 @@ def bench(names: list[str], rate_hz: float = 100.0, duration_s: float = 180.0, w
                 cost[i - n_warm] = w2 - w0
                 upd[i - n_warm] = w1 - w0
         c = cost * 1e6
-        blocks = np.array_split(c, 6)          # 30 s blocks at the defaults: each has ~15 identifications
-        out[name] = {'mean_us': float(c.mean()), 'best_block_us': float(min(b.mean() for b in blocks)),
-                     'p50_us': float(np.median(c)), 'p99_us': float(np.percentile(c, 99)),
-                     'max_us': float(c.max()), 'update_mean_us': float(upd.mean() * 1e6)}
+        blocks = np.array_split(c, 6)  # 30 s blocks at the defaults: each has ~15 identifications
+        out[name] = {
+            'mean_us': float(c.mean()),
+            'best_block_us': float(min(b.mean() for b in blocks)),
+            'p50_us': float(np.median(c)),
+            'p99_us': float(np.percentile(c, 99)),
+            'max_us': float(c.max()),
+            'update_mean_us': float(upd.mean() * 1e6),
+        }
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog='python -m wave_predictor.bench', description=__doc__.split('\n')[0])
+    p = argparse.ArgumentParser(
+        prog='python -m wave_predictor.bench', description=__doc__.split('\n')[0]
+    )
     p.add_argument('--predictors', default='fft_kalman,ar,persistence,oracle')
     p.add_argument('--rate-hz', type=float, default=100.0)
     p.add_argument('--duration-s', type=float, default=180.0, help='timed span (after the warm-up)')
@@ -69,17 +85,25 @@ def main(argv: list[str] | None = None) -> int:
     names = [n.strip() for n in args.predictors.split(',') if n.strip()]
     res = bench(names, args.rate_hz, args.duration_s, args.warmup_s, args.horizon_s, args.path_dt_s)
     n_h = int(round(args.horizon_s / args.path_dt_s)) + 1
-    print(f'per-sample cost, {args.rate_hz:g} Hz input, 3 channels, update + predict({n_h} horizons), '
-          f'{args.duration_s:g} s timed after {args.warmup_s:g} s warm-up (amortised incl. re-identification)')
-    print(f'{"predictor":<12}{"mean us":>10}{"best blk":>10}{"p50 us":>10}{"p99 us":>10}{"max us":>10}'
-          f'{"update us":>11}  target (on mean)')
+    print(
+        f'per-sample cost, {args.rate_hz:g} Hz input, 3 channels, update + predict({n_h} horizons), '
+        f'{args.duration_s:g} s timed after {args.warmup_s:g} s warm-up (amortised incl. re-identification)'
+    )
+    print(
+        f'{"predictor":<12}{"mean us":>10}{"best blk":>10}{"p50 us":>10}{"p99 us":>10}{"max us":>10}'
+        f'{"update us":>11}  target (on mean)'
+    )
     ok = True
     for name, r in res.items():
         tgt = TARGET_US.get(name)
-        flag = '' if tgt is None else (f'<= {tgt:g} us ' + ('OK' if r['mean_us'] <= tgt else 'MISSED'))
+        flag = (
+            '' if tgt is None else (f'<= {tgt:g} us ' + ('OK' if r['mean_us'] <= tgt else 'MISSED'))
+        )
         ok &= tgt is None or r['mean_us'] <= tgt
-        print(f'{name:<12}{r["mean_us"]:10.1f}{r["best_block_us"]:10.1f}{r["p50_us"]:10.1f}{r["p99_us"]:10.1f}'
-              f'{r["max_us"]:10.1f}{r["update_mean_us"]:11.1f}  {flag}')
+        print(
+            f'{name:<12}{r["mean_us"]:10.1f}{r["best_block_us"]:10.1f}{r["p50_us"]:10.1f}{r["p99_us"]:10.1f}'
+            f'{r["max_us"]:10.1f}{r["update_mean_us"]:11.1f}  {flag}'
+        )
     return 0 if ok else 1
 
 

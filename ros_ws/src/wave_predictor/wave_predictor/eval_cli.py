@@ -11,6 +11,7 @@ Examples::
 See :mod:`wave_predictor.evaluate` for the protocol (causal streaming, NRMSE = RMSE/std after the
 warm-up, spline truth at t + h).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,19 +22,31 @@ from typing import Any
 
 import yaml
 
-from wavecomp_common.config import ConfigError
-
 from wave_predictor.base import PredictorError
-from wave_predictor.evaluate import (DEFAULT_HORIZONS_S, EvalError, evaluate, join_artefacts, league_table,
-                                     load_input, plot_results, resample, results_json, retime, truncate)
+from wave_predictor.evaluate import (
+    DEFAULT_HORIZONS_S,
+    EvalError,
+    evaluate,
+    join_artefacts,
+    league_table,
+    load_input,
+    plot_results,
+    resample,
+    results_json,
+    retime,
+    truncate,
+)
 from wave_predictor.registry import PREDICTORS
+from wavecomp_common.config import ConfigError
 
 
 def _floats(text: str) -> list[float]:
     try:
         return [float(v) for v in text.split(',') if v.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {text!r}') from None
+        raise argparse.ArgumentTypeError(
+            f'expected comma-separated numbers, got {text!r}'
+        ) from None
 
 
 def _overrides(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -50,36 +63,80 @@ def _overrides(items: list[str]) -> dict[str, dict[str, Any]]:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='wavecomp predict-eval',
-        description='Causal offline evaluation of deck-motion predictors: NRMSE per horizon after a warm-up.')
+        description='Causal offline evaluation of deck-motion predictors: NRMSE per horizon after a warm-up.',
+    )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument('--input', help='CSV (t_s + columns) or MCAP rosbag2 (directory or .mcap)')
-    src.add_argument('--synthetic', metavar='PRESET',
-                     help="seeded wave_sim deck-motion record (vessel mode), e.g. 'beaufort_4'")
-    p.add_argument('--predictor', default='fft_kalman,ar,persistence',
-                   help=f'comma-separated names from: {", ".join(PREDICTORS)} (default %(default)s)')
-    p.add_argument('--horizons', type=_floats, default=list(DEFAULT_HORIZONS_S),
-                   help='comma-separated horizons [s] (default 0.25,0.5,1,2,3,5)')
-    p.add_argument('--column', help="column to predict (CSV name, or heave/roll/pitch; default: the first)")
-    p.add_argument('--warmup-fraction', type=float, default=0.5,
-                   help='leading fraction of the samples not scored (default 0.5: score the second half)')
-    p.add_argument('--protocol', choices=('interp', 'steps'), default='interp',
-                   help="'interp': spline truth at t+h (default); 'steps': h rounded to whole samples")
+    src.add_argument(
+        '--synthetic',
+        metavar='PRESET',
+        help="seeded wave_sim deck-motion record (vessel mode), e.g. 'beaufort_4'",
+    )
+    p.add_argument(
+        '--predictor',
+        default='fft_kalman,ar,persistence',
+        help=f'comma-separated names from: {", ".join(PREDICTORS)} (default %(default)s)',
+    )
+    p.add_argument(
+        '--horizons',
+        type=_floats,
+        default=list(DEFAULT_HORIZONS_S),
+        help='comma-separated horizons [s] (default 0.25,0.5,1,2,3,5)',
+    )
+    p.add_argument(
+        '--column', help="column to predict (CSV name, or heave/roll/pitch; default: the first)"
+    )
+    p.add_argument(
+        '--warmup-fraction',
+        type=float,
+        default=0.5,
+        help='leading fraction of the samples not scored (default 0.5: score the second half)',
+    )
+    p.add_argument(
+        '--protocol',
+        choices=('interp', 'steps'),
+        default='interp',
+        help="'interp': spline truth at t+h (default); 'steps': h rounded to whole samples",
+    )
     p.add_argument('--json', metavar='OUT', help='write {"<predictor>": {"<horizon_s>": nrmse}}')
     p.add_argument('--plot', metavar='OUT.png', help='predicted vs actual and error vs horizon')
     p.add_argument('--max-samples', type=int, default=0, help='stream only the first N samples')
-    p.add_argument('--resample-hz', type=float, default=0.0, help='resample the input to this rate first')
-    p.add_argument('--retime', choices=('auto', 'on', 'off'), default='auto',
-                   help='CSV: treat samples as a contiguous uniform stream (auto: if the irregular '
-                        'steps are only file-join artefacts, as in the buoy record)')
-    p.add_argument('--gap-reset-s', type=float, default=float('inf'),
-                   help='input steps longer than this reset the predictor (default: never)')
-    p.add_argument('--set', action='append', default=[], metavar='PRED.FIELD=VALUE',
-                   help='config override, e.g. fft_kalman.window_s=120 (repeatable)')
-    p.add_argument('--duration-s', type=float, default=1800.0, help='synthetic: duration (default 1800)')
-    p.add_argument('--rate-hz', type=float, default=50.0, help='synthetic: sample rate (default 50)')
+    p.add_argument(
+        '--resample-hz', type=float, default=0.0, help='resample the input to this rate first'
+    )
+    p.add_argument(
+        '--retime',
+        choices=('auto', 'on', 'off'),
+        default='auto',
+        help='CSV: treat samples as a contiguous uniform stream (auto: if the irregular '
+        'steps are only file-join artefacts, as in the buoy record)',
+    )
+    p.add_argument(
+        '--gap-reset-s',
+        type=float,
+        default=float('inf'),
+        help='input steps longer than this reset the predictor (default: never)',
+    )
+    p.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='PRED.FIELD=VALUE',
+        help='config override, e.g. fft_kalman.window_s=120 (repeatable)',
+    )
+    p.add_argument(
+        '--duration-s', type=float, default=1800.0, help='synthetic: duration (default 1800)'
+    )
+    p.add_argument(
+        '--rate-hz', type=float, default=50.0, help='synthetic: sample rate (default 50)'
+    )
     p.add_argument('--seed', type=int, default=1, help='synthetic: seed (default 1)')
-    p.add_argument('--noise-rel', type=float, default=0.0,
-                   help='synthetic: white noise std relative to each channel std (0.1 = SNR 20 dB)')
+    p.add_argument(
+        '--noise-rel',
+        type=float,
+        default=0.0,
+        help='synthetic: white noise std relative to each channel std (0.1 = SNR 20 dB)',
+    )
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 
@@ -91,38 +148,64 @@ def main(argv: list[str] | None = None) -> int:
     try:
         unknown = [n for n in names if n not in PREDICTORS]
         if unknown or not names:
-            raise EvalError(f'unknown predictor(s) {", ".join(unknown) or "(none)"}; known: {", ".join(PREDICTORS)}')
+            raise EvalError(
+                f'unknown predictor(s) {", ".join(unknown) or "(none)"}; known: {", ".join(PREDICTORS)}'
+            )
         overrides = _overrides(args.set)
-        record = load_input(args.input or '', synthetic=args.synthetic, duration_s=args.duration_s,
-                            rate_hz=args.rate_hz, seed=args.seed, noise_rel=args.noise_rel)
+        record = load_input(
+            args.input or '',
+            synthetic=args.synthetic,
+            duration_s=args.duration_s,
+            rate_hz=args.rate_hz,
+            seed=args.seed,
+            noise_rel=args.noise_rel,
+        )
         is_csv = record.source.startswith('csv:')
         if is_csv and (args.retime == 'on' or (args.retime == 'auto' and join_artefacts(record))):
             record = retime(record)
-            print('note: irregular steps are file-join artefacts; samples treated as a contiguous '
-                  f'stream at {1.0 / record.sample_dt_s:.4g} Hz (--retime off to keep the stamps)', file=sys.stderr)
+            print(
+                'note: irregular steps are file-join artefacts; samples treated as a contiguous '
+                f'stream at {1.0 / record.sample_dt_s:.4g} Hz (--retime off to keep the stamps)',
+                file=sys.stderr,
+            )
         if args.resample_hz > 0.0:
             record = resample(record, args.resample_hz)
         record = truncate(record, args.max_samples)
         col = record.column(args.column)
         results = []
         for name in names:
-            results.append(evaluate(record, name, args.horizons, column=args.column,
-                                    warmup_fraction=args.warmup_fraction, protocol=args.protocol,
-                                    overrides=overrides.get(name), gap_reset_s=args.gap_reset_s,
-                                    progress=not args.quiet and sys.stderr.isatty()))
+            results.append(
+                evaluate(
+                    record,
+                    name,
+                    args.horizons,
+                    column=args.column,
+                    warmup_fraction=args.warmup_fraction,
+                    protocol=args.protocol,
+                    overrides=overrides.get(name),
+                    gap_reset_s=args.gap_reset_s,
+                    progress=not args.quiet and sys.stderr.isatty(),
+                )
+            )
     except (EvalError, ConfigError, PredictorError) as exc:
         print(f'predict-eval: error: {exc}', file=sys.stderr)
         return 2
-    title = (f'{record.source} | column {record.names[col]} | {record.t_s.size} samples at '
-             f'{1.0 / record.sample_dt_s:.4g} Hz | scored after warm-up {args.warmup_fraction:g} | '
-             f'protocol {args.protocol} | NRMSE = RMSE/std')
+    title = (
+        f'{record.source} | column {record.names[col]} | {record.t_s.size} samples at '
+        f'{1.0 / record.sample_dt_s:.4g} Hz | scored after warm-up {args.warmup_fraction:g} | '
+        f'protocol {args.protocol} | NRMSE = RMSE/std'
+    )
     print(league_table(results, title))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results_json(results), indent=2) + '\n')
     if args.plot:
         kind, _, where = record.source.partition(':')
-        label = where if kind == 'synthetic' else Path(where.split('/retimed')[0].split('/resampled')[0]).name
+        label = (
+            where
+            if kind == 'synthetic'
+            else Path(where.split('/retimed')[0].split('/resampled')[0]).name
+        )
         plot_results(results, args.plot, title=f'{label} {record.names[col]}')
     return 0
 

@@ -22,13 +22,15 @@ Records: CSV (``t_s`` + named columns, e.g. the buoy's ``t_s,heave_m``), an MCAP
 project (input /deck/pose_filtered, truth /deck/pose_true, columns heave/roll/pitch), or a seeded
 synthetic deck-motion record from wave_sim's :class:`DeckMotionModel` (vessel mode).
 """
+
 from __future__ import annotations
 
 import csv
 import dataclasses
 import time
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -123,7 +125,8 @@ def _find_topic(topics: Iterable[str], suffix: str) -> str | None:
 
 
 def _pose_rows(msgs: Iterable[Any]) -> tuple[np.ndarray, np.ndarray]:
-    from wavecomp_common.pose import rpy_from_quat   # REP-103 convention of the contract
+    from wavecomp_common.pose import rpy_from_quat  # REP-103 convention of the contract
+
     ts, rows = [], []
     for m in msgs:
         st = m.header.stamp
@@ -139,8 +142,9 @@ def _pose_rows(msgs: Iterable[Any]) -> tuple[np.ndarray, np.ndarray]:
     return t[keep], y[keep]
 
 
-def load_bag(path: str | Path, input_topic: str = 'deck/pose_filtered',
-             truth_topic: str = 'deck/pose_true') -> Record:
+def load_bag(
+    path: str | Path, input_topic: str = 'deck/pose_filtered', truth_topic: str = 'deck/pose_true'
+) -> Record:
     """A rosbag2 (MCAP) of this project: input and truth poses → heave/roll/pitch records.
 
     ``path`` is the bag directory (with metadata.yaml) or its ``.mcap`` file. Message stamps
@@ -153,6 +157,7 @@ def load_bag(path: str | Path, input_topic: str = 'deck/pose_filtered',
     try:
         if (bagdir / 'metadata.yaml').exists():
             from rosbags.highlevel import AnyReader
+
             with AnyReader([bagdir]) as reader:
                 names = {c.topic for c in reader.connections}
                 found = {k: _find_topic(names, k) for k in msgs}
@@ -165,6 +170,7 @@ def load_bag(path: str | Path, input_topic: str = 'deck/pose_filtered',
                     msgs[key].append(reader.deserialize(raw, conn.msgtype))
         else:
             from mcap_ros2.reader import read_ros2_messages
+
             for m in read_ros2_messages(str(path)):
                 for key in msgs:
                     if m.channel.topic.rstrip('/').endswith(key):
@@ -183,8 +189,14 @@ def load_bag(path: str | Path, input_topic: str = 'deck/pose_filtered',
     return Record(t, y, HRP_NAMES, tt, yt, f'bag:{path}')
 
 
-def synthetic_record(preset: str = 'beaufort_4', duration_s: float = 1800.0, rate_hz: float = 50.0,
-                     seed: int = 1, noise_rel: float = 0.0, ship_mode: str = 'vessel') -> Record:
+def synthetic_record(
+    preset: str = 'beaufort_4',
+    duration_s: float = 1800.0,
+    rate_hz: float = 50.0,
+    seed: int = 1,
+    noise_rel: float = 0.0,
+    ship_mode: str = 'vessel',
+) -> Record:
     """Seeded deck motion from wave_sim's DeckMotionModel (default vessel, given sea preset).
 
     ``noise_rel``: white sensor noise with std = noise_rel × each channel's std (0.1 ≈ SNR 20 dB),
@@ -192,7 +204,10 @@ def synthetic_record(preset: str = 'beaufort_4', duration_s: float = 1800.0, rat
     """
     from wave_sim.sea import SeaConfig
     from wave_sim.ship import DeckMotionModel, ShipConfig
-    ship = ShipConfig() if ship_mode == 'vessel' else dataclasses.replace(ShipConfig(), mode=ship_mode)
+
+    ship = (
+        ShipConfig() if ship_mode == 'vessel' else dataclasses.replace(ShipConfig(), mode=ship_mode)
+    )
     model = DeckMotionModel(SeaConfig(preset=preset), ship, int(seed))
     n = int(round(duration_s * rate_hz))
     t = np.arange(n) / rate_hz
@@ -201,16 +216,26 @@ def synthetic_record(preset: str = 'beaufort_4', duration_s: float = 1800.0, rat
     if noise_rel > 0.0:
         rng = np.random.default_rng(seed + 1)
         y = truth + rng.normal(size=truth.shape) * (noise_rel * truth.std(axis=0))
-    return Record(t, y, HRP_NAMES, t, truth,
-                  f'synthetic:{preset}/{ship_mode}/seed{seed}/{rate_hz:g}Hz/{duration_s:g}s/noise{noise_rel:g}',
-                  model=model)
+    return Record(
+        t,
+        y,
+        HRP_NAMES,
+        t,
+        truth,
+        f'synthetic:{preset}/{ship_mode}/seed{seed}/{rate_hz:g}Hz/{duration_s:g}s/noise{noise_rel:g}',
+        model=model,
+    )
 
 
 def resample(record: Record, rate_hz: float) -> Record:
     """Input linearly resampled to a uniform ``rate_hz`` (truth unchanged)."""
     t = np.arange(record.t_s[0], record.t_s[-1] + 1e-9, 1.0 / rate_hz)
-    y = np.stack([np.interp(t, record.t_s, record.y[:, j]) for j in range(record.y.shape[1])], axis=1)
-    return dataclasses.replace(record, t_s=t, y=y, source=record.source + f'/resampled{rate_hz:g}Hz')
+    y = np.stack(
+        [np.interp(t, record.t_s, record.y[:, j]) for j in range(record.y.shape[1])], axis=1
+    )
+    return dataclasses.replace(
+        record, t_s=t, y=y, source=record.source + f'/resampled{rate_hz:g}Hz'
+    )
 
 
 def join_artefacts(record: Record, max_fraction: float = 0.01) -> bool:
@@ -225,8 +250,11 @@ def join_artefacts(record: Record, max_fraction: float = 0.01) -> bool:
     ratio = d / dt
     mult = np.round(ratio)
     regular = np.abs(ratio - 1.0) < 0.01
-    return bool(np.all(np.abs(ratio - mult) < 0.01) and np.all(mult <= 3)
-                and 0 < np.count_nonzero(~regular) < max_fraction * d.size)
+    return bool(
+        np.all(np.abs(ratio - mult) < 0.01)
+        and np.all(mult <= 3)
+        and 0 < np.count_nonzero(~regular) < max_fraction * d.size
+    )
 
 
 def retime(record: Record) -> Record:
@@ -248,12 +276,22 @@ def truncate(record: Record, max_samples: int) -> Record:
     if max_samples <= 0 or max_samples >= record.t_s.size:
         return record
     t = record.t_s[:max_samples]
-    if np.array_equal(record.truth_t_s, record.t_s):       # truth is the input (CSV): same cut
-        return dataclasses.replace(record, t_s=t, y=record.y[:max_samples], truth_t_s=t,
-                                   truth_y=record.truth_y[:max_samples])
+    if np.array_equal(record.truth_t_s, record.t_s):  # truth is the input (CSV): same cut
+        return dataclasses.replace(
+            record,
+            t_s=t,
+            y=record.y[:max_samples],
+            truth_t_s=t,
+            truth_y=record.truth_y[:max_samples],
+        )
     keep = record.truth_t_s <= t[-1] + 10.0 * record.sample_dt_s + 30.0
-    return dataclasses.replace(record, t_s=t, y=record.y[:max_samples],
-                               truth_t_s=record.truth_t_s[keep], truth_y=record.truth_y[keep])
+    return dataclasses.replace(
+        record,
+        t_s=t,
+        y=record.y[:max_samples],
+        truth_t_s=record.truth_t_s[keep],
+        truth_y=record.truth_y[keep],
+    )
 
 
 @dataclasses.dataclass
@@ -265,10 +303,10 @@ class EvalResult:
     nrmse: dict[float, float]
     rmse: dict[float, float]
     n_scored: dict[float, int]
-    cost_us: float                     # mean wall time per sample (update + predict) [µs]
-    trace_t_s: np.ndarray              # scored origin times (for plots)
-    trace_pred: np.ndarray             # (n_scored_all, k) forecasts
-    trace_truth: np.ndarray            # (n_scored_all, k) truth (nan where unscored)
+    cost_us: float  # mean wall time per sample (update + predict) [µs]
+    trace_t_s: np.ndarray  # scored origin times (for plots)
+    trace_pred: np.ndarray  # (n_scored_all, k) forecasts
+    trace_truth: np.ndarray  # (n_scored_all, k) truth (nan where unscored)
 
 
 def _truth_at(record: Record, col: int, tq: np.ndarray) -> np.ndarray:
@@ -284,25 +322,36 @@ def _truth_at(record: Record, col: int, tq: np.ndarray) -> np.ndarray:
     return out
 
 
-def _build(name: str, record: Record, col: int, n_warm: int, dt: float,
-           overrides: dict[str, Any]) -> Predictor:
+def _build(
+    name: str, record: Record, col: int, n_warm: int, dt: float, overrides: dict[str, Any]
+) -> Predictor:
     if name == 'oracle':
         if record.model is None:
             msg = 'the oracle needs the deck model: only synthetic records can be scored against it'
             raise EvalError(msg)
-        return make_predictor('oracle', dt, model=record.model, channels=(col,),
-                              **{'input_delay_s': 0.0, **overrides})
+        return make_predictor(
+            'oracle', dt, model=record.model, channels=(col,), **{'input_delay_s': 0.0, **overrides}
+        )
     if name == 'ls_ar_ref':
         if n_warm < 16:
             raise EvalError('ls_ar_ref needs a warm-up part to fit on (warmup_fraction > 0)')
-        return make_predictor('ls_ar_ref', dt, training=record.y[:n_warm, col:col + 1], **overrides)
+        return make_predictor(
+            'ls_ar_ref', dt, training=record.y[:n_warm, col : col + 1], **overrides
+        )
     return make_predictor(name, dt, **overrides)
 
 
-def evaluate(record: Record, predictor: str, horizons_s: Sequence[float] = DEFAULT_HORIZONS_S,
-             column: str | None = None, warmup_fraction: float = 0.5, protocol: str = 'interp',
-             overrides: dict[str, Any] | None = None, gap_reset_s: float = np.inf,
-             progress: bool = False) -> EvalResult:
+def evaluate(
+    record: Record,
+    predictor: str,
+    horizons_s: Sequence[float] = DEFAULT_HORIZONS_S,
+    column: str | None = None,
+    warmup_fraction: float = 0.5,
+    protocol: str = 'interp',
+    overrides: dict[str, Any] | None = None,
+    gap_reset_s: float = np.inf,
+    progress: bool = False,
+) -> EvalResult:
     """Stream one column of ``record`` through ``predictor`` and score NRMSE per horizon.
 
     Args:
@@ -326,7 +375,10 @@ def evaluate(record: Record, predictor: str, horizons_s: Sequence[float] = DEFAU
     pred = _build(predictor, record, col, n_warm, dt, dict(overrides or {}))
     t, y = record.t_s, record.y[:, col]
     if protocol == 'steps':
-        if not (np.array_equal(record.truth_t_s, record.t_s) and np.array_equal(record.truth_y, record.y)):
+        if not (
+            np.array_equal(record.truth_t_s, record.t_s)
+            and np.array_equal(record.truth_y, record.y)
+        ):
             raise EvalError("protocol 'steps' needs a record whose input is its truth (CSV)")
         steps = np.maximum(1, np.round(hs / dt)).astype(int)
         h_eval = steps * dt
@@ -337,6 +389,7 @@ def evaluate(record: Record, predictor: str, horizons_s: Sequence[float] = DEFAU
     it: Iterable[int] = range(n)
     if progress:
         from tqdm import tqdm
+
         it = tqdm(it, total=n, desc=f'{predictor:>12s}', unit='smp', mininterval=0.5, leave=False)
     sample = np.empty(1)
     t0 = time.perf_counter()
@@ -368,10 +421,16 @@ def evaluate(record: Record, predictor: str, horizons_s: Sequence[float] = DEFAU
             nrmse[float(h)], rmse[float(h)], count[float(h)] = float('nan'), float('nan'), 0
             continue
         e = preds[ok, j] - truth[ok, j]
-        r = float(np.sqrt(np.mean(e ** 2)))
+        r = float(np.sqrt(np.mean(e**2)))
         sd = float(np.std(truth[ok, j]))
-        rmse[float(h)], nrmse[float(h)], count[float(h)] = r, r / sd if sd > 0 else float('inf'), int(ok.sum())
-    return EvalResult(predictor, tuple(float(h) for h in hs), nrmse, rmse, count, cost_us, ts, preds, truth)
+        rmse[float(h)], nrmse[float(h)], count[float(h)] = (
+            r,
+            r / sd if sd > 0 else float('inf'),
+            int(ok.sum()),
+        )
+    return EvalResult(
+        predictor, tuple(float(h) for h in hs), nrmse, rmse, count, cost_us, ts, preds, truth
+    )
 
 
 def horizon_key(h: float) -> str:
@@ -381,7 +440,9 @@ def horizon_key(h: float) -> str:
 
 def results_json(results: Sequence[EvalResult]) -> dict[str, dict[str, float]]:
     """``{"<predictor>": {"<horizon_s>": nrmse}}``."""
-    return {r.predictor: {horizon_key(h): round(r.nrmse[h], 6) for h in r.horizons_s} for r in results}
+    return {
+        r.predictor: {horizon_key(h): round(r.nrmse[h], 6) for h in r.horizons_s} for r in results
+    }
 
 
 def league_table(results: Sequence[EvalResult], title: str = '') -> str:
@@ -390,19 +451,32 @@ def league_table(results: Sequence[EvalResult], title: str = '') -> str:
         return ''
     hs = results[0].horizons_s
     name_w = max(12, *(len(r.predictor) for r in results))
-    head = f'{"predictor":<{name_w}}' + ''.join(f'{horizon_key(h) + " s":>9}' for h in hs) + f'{"us/smp":>9}'
+    head = (
+        f'{"predictor":<{name_w}}'
+        + ''.join(f'{horizon_key(h) + " s":>9}' for h in hs)
+        + f'{"us/smp":>9}'
+    )
     lines = [title] if title else []
     lines += [head, '-' * len(head)]
     for r in results:
-        lines.append(f'{r.predictor:<{name_w}}' + ''.join(f'{r.nrmse[h]:9.3f}' for h in hs)
-                     + f'{r.cost_us:9.1f}')
+        lines.append(
+            f'{r.predictor:<{name_w}}'
+            + ''.join(f'{r.nrmse[h]:9.3f}' for h in hs)
+            + f'{r.cost_us:9.1f}'
+        )
     return '\n'.join(lines)
 
 
-def plot_results(results: Sequence[EvalResult], path: str | Path, title: str = '',
-                 horizon_s: float | None = None, span_s: float = 120.0) -> Path:
+def plot_results(
+    results: Sequence[EvalResult],
+    path: str | Path,
+    title: str = '',
+    horizon_s: float | None = None,
+    span_s: float = 120.0,
+) -> Path:
     """Predicted vs actual at one horizon (first ``span_s`` of the scored part) + NRMSE vs horizon."""
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
@@ -436,8 +510,15 @@ def plot_results(results: Sequence[EvalResult], path: str | Path, title: str = '
     return path
 
 
-def load_input(spec: str, *, synthetic: str | None = None, duration_s: float = 1800.0,
-               rate_hz: float = 50.0, seed: int = 1, noise_rel: float = 0.0) -> Record:
+def load_input(
+    spec: str,
+    *,
+    synthetic: str | None = None,
+    duration_s: float = 1800.0,
+    rate_hz: float = 50.0,
+    seed: int = 1,
+    noise_rel: float = 0.0,
+) -> Record:
     """A record from a CSV path, a bag (directory or .mcap) or a synthetic preset name."""
     if synthetic:
         return synthetic_record(synthetic, duration_s, rate_hz, seed, noise_rel)
@@ -449,6 +530,22 @@ def load_input(spec: str, *, synthetic: str | None = None, duration_s: float = 1
     return load_csv(p)
 
 
-__all__ = ['DEFAULT_HORIZONS_S', 'EvalError', 'EvalResult', 'PredictorError', 'Record', 'evaluate',
-           'join_artefacts', 'league_table', 'load_bag', 'load_csv', 'load_input', 'plot_results',
-           'resample', 'results_json', 'retime', 'synthetic_record', 'truncate']
+__all__ = [
+    'DEFAULT_HORIZONS_S',
+    'EvalError',
+    'EvalResult',
+    'PredictorError',
+    'Record',
+    'evaluate',
+    'join_artefacts',
+    'league_table',
+    'load_bag',
+    'load_csv',
+    'load_input',
+    'plot_results',
+    'resample',
+    'results_json',
+    'retime',
+    'synthetic_record',
+    'truncate',
+]

@@ -70,6 +70,7 @@ N harmonics (Eq. 10-11)::
 Before the first identification (``min_window_s`` of data) the forecast is persistence and
 ``healthy`` is False.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -81,9 +82,8 @@ from scipy import fft as sfft
 from scipy.linalg import solve_discrete_are
 from scipy.signal import detrend, find_peaks, get_window
 
-from wavecomp_common.config import ConfigError, param, validate
-
 from wave_predictor.base import Predictor, RingBuffer
+from wavecomp_common.config import ConfigError, param, validate
 
 #: Stated frequency-interpolation bound, in units of the FFT resolution 1/ΔT: single tone
 #: (Hann, zero_pad >= 4) and tones at least 4/ΔT apart (amplitude ratio <= 3). Asserted by the tests.
@@ -95,49 +95,113 @@ FREQ_BOUND_BINS = 0.05
 class FftKalmanConfig:
     """Tunables of :class:`FftKalmanPredictor` (defaults tuned on the buoy record and Beaufort 4)."""
 
-    window_s: float = param(120.0, 2.0, 1800.0, 's',
-                            'ΔT: identification window, last ΔT seconds of each channel (Eq. 10)')
-    min_window_s: float = param(10.0, 1.0, 1800.0, 's',
-                                'data needed before the first identification (shorter window until ΔT fills)')
+    window_s: float = param(
+        120.0,
+        2.0,
+        1800.0,
+        's',
+        'ΔT: identification window, last ΔT seconds of each channel (Eq. 10)',
+    )
+    min_window_s: float = param(
+        10.0,
+        1.0,
+        1800.0,
+        's',
+        'data needed before the first identification (shorter window until ΔT fills)',
+    )
     n_harmonics: int = param(8, 1, 32, '', 'N: harmonics tracked per channel (Eq. 10-11)')
     update_period_s: float = param(2.0, 0.01, 600.0, 's', 'period of frequency re-identification')
-    min_update_samples: int = param(16, 1, 100000, '',
-                                    'at least this many samples between re-identifications (low-rate records)')
+    min_update_samples: int = param(
+        16,
+        1,
+        100000,
+        '',
+        'at least this many samples between re-identifications (low-rate records)',
+    )
     zero_pad: int = param(4, 1, 64, '', 'FFT length = zero_pad x window samples (next fast length)')
     window: str = param('hann', unit='', doc='FFT window', choices=('hann', 'hamming', 'blackman'))
     f_min_hz: float = param(0.03, 0.0, 10.0, 'Hz', 'lowest harmonic frequency searched')
-    f_max_hz: float = param(1.0, 0.01, 50.0, 'Hz', 'highest harmonic frequency searched (capped at 0.45 fs)')
-    min_peak_rel: float = param(0.06, 0.0, 1.0, '', 'ignore spectral peaks below this fraction of the largest')
-    min_separation_bins: float = param(1.5, 0.5, 20.0, 'bins',
-                                       'minimum spacing of harmonics, in FFT resolutions 1/ΔT')
-    refine_iters: int = param(2, 0, 10, '', 'Gauss-Newton refinement steps of the frequencies on the '
-                              'window (0 = FFT interpolation only)')
-    q_levels: tuple[float, ...] = param((0.01, 0.1, 2.0, 2.0), 1e-9, 1e3, '1/s',
-                                        'process-noise intensity q of each filter of the bank (Q, Eq. 14), '
-                                        'relative to channel variance; one level = the plain single filter')
-    coherence_levels_s: tuple[float, ...] = param((0.0, 0.0, 0.0, 20.0), 0.0, 1e4, 's',
-                                                  'coherence time τ of each filter: harmonics decay as '
-                                                  'exp(−t/τ); 0 = undamped (the paper)')
-    select_horizons_s: tuple[float, ...] = param((0.25, 1.0, 4.0), 0.01, 60.0, 's',
-                                                 'horizons whose forecast errors weight the filters (ascending)')
+    f_max_hz: float = param(
+        1.0, 0.01, 50.0, 'Hz', 'highest harmonic frequency searched (capped at 0.45 fs)'
+    )
+    min_peak_rel: float = param(
+        0.06, 0.0, 1.0, '', 'ignore spectral peaks below this fraction of the largest'
+    )
+    min_separation_bins: float = param(
+        1.5, 0.5, 20.0, 'bins', 'minimum spacing of harmonics, in FFT resolutions 1/ΔT'
+    )
+    refine_iters: int = param(
+        2,
+        0,
+        10,
+        '',
+        'Gauss-Newton refinement steps of the frequencies on the '
+        'window (0 = FFT interpolation only)',
+    )
+    q_levels: tuple[float, ...] = param(
+        (0.01, 0.1, 2.0, 2.0),
+        1e-9,
+        1e3,
+        '1/s',
+        'process-noise intensity q of each filter of the bank (Q, Eq. 14), '
+        'relative to channel variance; one level = the plain single filter',
+    )
+    coherence_levels_s: tuple[float, ...] = param(
+        (0.0, 0.0, 0.0, 20.0),
+        0.0,
+        1e4,
+        's',
+        'coherence time τ of each filter: harmonics decay as exp(−t/τ); 0 = undamped (the paper)',
+    )
+    select_horizons_s: tuple[float, ...] = param(
+        (0.25, 1.0, 4.0),
+        0.01,
+        60.0,
+        's',
+        'horizons whose forecast errors weight the filters (ascending)',
+    )
     select_memory_s: float = param(30.0, 0.1, 3600.0, 's', 'memory of the per-level forecast MSE')
-    crossfade_s: float = param(5.0, 0.01, 600.0, 's',
-                               'weights move towards the currently best filter with this time constant')
-    offset_q_rel: float = param(0.05, 1e-9, 1e3, '',
-                                'offset ρ random-walk intensity as a fraction of each filter\'s q (Q, Eq. 14)')
-    r_s: float = param(0.01, 1e-9, 1e3, 's',
-                       'measurement-noise density relative to channel variance; per-sample R = r_s/dt (Eq. 14)')
-    q_weighting: str = param('power', doc="Q of each harmonic: 'equal' or 'power' (∝ identified A_i², mean 1)",
-                             choices=('equal', 'power'))
-    forcing: str = param('amplitude', doc="process noise on the oscillator velocity (smooth, C¹) or on both "
-                         "amplitude components ('amplitude', the plain random walk)",
-                         choices=('velocity', 'amplitude'))
-    retune_tol_bins: float = param(0.25, 0.0, 10.0, 'bins',
-                                   'keep the current frequencies if none moved more than this x 1/ΔT')
-    handover_span_s: float = param(2.0, 0.0, 120.0, 's',
-                                   'hand-over re-projection window ±span (cover the horizons used)')
-    handover_ridge: float = param(0.01, 0.0, 1e3, '',
-                                  'hand-over: pull towards the frequency-proximity map (relative ridge)')
+    crossfade_s: float = param(
+        5.0,
+        0.01,
+        600.0,
+        's',
+        'weights move towards the currently best filter with this time constant',
+    )
+    offset_q_rel: float = param(
+        0.05,
+        1e-9,
+        1e3,
+        '',
+        'offset ρ random-walk intensity as a fraction of each filter\'s q (Q, Eq. 14)',
+    )
+    r_s: float = param(
+        0.01,
+        1e-9,
+        1e3,
+        's',
+        'measurement-noise density relative to channel variance; per-sample R = r_s/dt (Eq. 14)',
+    )
+    q_weighting: str = param(
+        'power',
+        doc="Q of each harmonic: 'equal' or 'power' (∝ identified A_i², mean 1)",
+        choices=('equal', 'power'),
+    )
+    forcing: str = param(
+        'amplitude',
+        doc="process noise on the oscillator velocity (smooth, C¹) or on both "
+        "amplitude components ('amplitude', the plain random walk)",
+        choices=('velocity', 'amplitude'),
+    )
+    retune_tol_bins: float = param(
+        0.25, 0.0, 10.0, 'bins', 'keep the current frequencies if none moved more than this x 1/ΔT'
+    )
+    handover_span_s: float = param(
+        2.0, 0.0, 120.0, 's', 'hand-over re-projection window ±span (cover the horizons used)'
+    )
+    handover_ridge: float = param(
+        0.01, 0.0, 1e3, '', 'hand-over: pull towards the frequency-proximity map (relative ridge)'
+    )
     gain_cache_size: int = param(64, 1, 4096, '', 'observer gains cached per frequency set')
 
     def __post_init__(self) -> None:
@@ -151,10 +215,14 @@ class FftKalmanConfig:
         if not self.q_levels:
             raise ConfigError('q_levels: give at least one process-noise intensity')
         if len(self.coherence_levels_s) != len(self.q_levels):
-            msg = (f'coherence_levels_s has {len(self.coherence_levels_s)} entries, q_levels '
-                   f'{len(self.q_levels)}: give one coherence time per filter')
+            msg = (
+                f'coherence_levels_s has {len(self.coherence_levels_s)} entries, q_levels '
+                f'{len(self.q_levels)}: give one coherence time per filter'
+            )
             raise ConfigError(msg)
-        if not self.select_horizons_s or list(self.select_horizons_s) != sorted(set(self.select_horizons_s)):
+        if not self.select_horizons_s or list(self.select_horizons_s) != sorted(
+            set(self.select_horizons_s)
+        ):
             raise ConfigError('select_horizons_s: give at least one horizon, strictly ascending')
 
 
@@ -175,9 +243,18 @@ class Harmonics:
     resolution_hz: float
 
 
-def identify_harmonics(x: np.ndarray, dt_s: float, n_harmonics: int, *, zero_pad: int = 4,
-                       window: str = 'hann', f_min_hz: float = 0.0, f_max_hz: float = np.inf,
-                       min_peak_rel: float = 0.0, min_separation_bins: float = 1.5) -> Harmonics:
+def identify_harmonics(
+    x: np.ndarray,
+    dt_s: float,
+    n_harmonics: int,
+    *,
+    zero_pad: int = 4,
+    window: str = 'hann',
+    f_min_hz: float = 0.0,
+    f_max_hz: float = np.inf,
+    min_peak_rel: float = 0.0,
+    min_separation_bins: float = 1.5,
+) -> Harmonics:
     """FFT peak detection with log-quadratic interpolation (Eq. 10).
 
     Args:
@@ -205,14 +282,14 @@ def identify_harmonics(x: np.ndarray, dt_s: float, n_harmonics: int, *, zero_pad
     k_hi = min(mag.size - 2, int(np.floor(f_hi / df)))
     if k_hi <= k_lo or mag.max() <= 1e-300:
         return empty
-    band = mag[k_lo - 1:k_hi + 2]
+    band = mag[k_lo - 1 : k_hi + 2]
     peaks, _ = find_peaks(band)
     peaks = peaks[(peaks >= 1) & (peaks <= band.size - 2)] + (k_lo - 1)
     if peaks.size == 0:
         return empty
     peaks = peaks[np.argsort(mag[peaks])[::-1]]
     floor = min_peak_rel * mag[peaks[0]]
-    if mag[peaks[0]] <= 1e-12 * (np.sqrt(np.sum(xd ** 2)) * np.sum(w) / np.sqrt(n) + 1e-300):
+    if mag[peaks[0]] <= 1e-12 * (np.sqrt(np.sum(xd**2)) * np.sum(w) / np.sqrt(n) + 1e-300):
         return empty
     min_sep = min_separation_bins * res
     chosen: list[int] = []
@@ -234,7 +311,9 @@ def identify_harmonics(x: np.ndarray, dt_s: float, n_harmonics: int, *, zero_pad
     return Harmonics(f, amp, phase_last, res)
 
 
-def oscillator_model(freq_hz: np.ndarray, dt_s: float, decay: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def oscillator_model(
+    freq_hz: np.ndarray, dt_s: float, decay: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Discrete oscillator-bank model (Eq. 11-13), state ``[c_1..c_N, s_1..s_N, ρ]``.
 
     Args:
@@ -247,8 +326,8 @@ def oscillator_model(freq_hz: np.ndarray, dt_s: float, decay: float = 1.0) -> tu
     wd = 2.0 * np.pi * freq_hz * dt_s
     cs, sn = decay * np.diag(np.cos(wd)), decay * np.diag(np.sin(wd))
     a = np.zeros((2 * nh + 1, 2 * nh + 1))
-    a[:nh, :nh], a[:nh, nh:2 * nh] = cs, -sn
-    a[nh:2 * nh, :nh], a[nh:2 * nh, nh:2 * nh] = sn, cs
+    a[:nh, :nh], a[:nh, nh : 2 * nh] = cs, -sn
+    a[nh : 2 * nh, :nh], a[nh : 2 * nh, nh : 2 * nh] = sn, cs
     a[-1, -1] = 1.0
     c = np.zeros((1, 2 * nh + 1))
     c[0, :nh] = 1.0
@@ -256,8 +335,9 @@ def oscillator_model(freq_hz: np.ndarray, dt_s: float, decay: float = 1.0) -> tu
     return a, c
 
 
-def process_noise(freq_hz: np.ndarray, dt_s: float, q_osc: np.ndarray, q_offset: float,
-                  forcing: str = 'velocity') -> np.ndarray:
+def process_noise(
+    freq_hz: np.ndarray, dt_s: float, q_osc: np.ndarray, q_offset: float, forcing: str = 'velocity'
+) -> np.ndarray:
     """Per-step process-noise covariance Q (Eq. 14) of the oscillator bank, state ``[c, s, ρ]``.
 
     Args:
@@ -292,8 +372,9 @@ def process_noise(freq_hz: np.ndarray, dt_s: float, q_osc: np.ndarray, q_offset:
     return qm
 
 
-def observer_gain(freq_hz: np.ndarray, dt_s: float, q: np.ndarray, r: float,
-                  decay: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def observer_gain(
+    freq_hz: np.ndarray, dt_s: float, q: np.ndarray, r: float, decay: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Steady-state Kalman gain of the oscillator bank from the discrete Riccati equation (Eq. 17-18).
 
     Args:
@@ -312,9 +393,16 @@ def observer_gain(freq_hz: np.ndarray, dt_s: float, q: np.ndarray, r: float,
     return k[:, 0], p
 
 
-def reproject(freq_old_hz: np.ndarray, x_old: np.ndarray, freq_new_hz: np.ndarray, span_s: float,
-              match_tol_hz: float, ridge: float = 0.1, n_points: int = 121,
-              w0: float = 1e4) -> np.ndarray:
+def reproject(
+    freq_old_hz: np.ndarray,
+    x_old: np.ndarray,
+    freq_new_hz: np.ndarray,
+    span_s: float,
+    match_tol_hz: float,
+    ridge: float = 0.1,
+    n_points: int = 121,
+    w0: float = 1e4,
+) -> np.ndarray:
     """Hand-over: state on the new oscillators that reproduces the old observer's trajectory.
 
     1. Proximity map: each new oscillator within ``match_tol_hz`` of an old one (closest pairs
@@ -348,9 +436,15 @@ def reproject(freq_old_hz: np.ndarray, x_old: np.ndarray, freq_new_hz: np.ndarra
             x_map[i], x_map[nn + i] = x_old[j], x_old[no + j]
     tau = np.linspace(-span_s, span_s, n_points) if span_s > 0.0 else np.zeros(1)
     wo = 2.0 * np.pi * freq_old_hz
-    y_old = x_old[-1] + np.cos(np.outer(tau, wo)) @ x_old[:no] - np.sin(np.outer(tau, wo)) @ x_old[no:2 * no]
+    y_old = (
+        x_old[-1]
+        + np.cos(np.outer(tau, wo)) @ x_old[:no]
+        - np.sin(np.outer(tau, wo)) @ x_old[no : 2 * no]
+    )
     wn = 2.0 * np.pi * freq_new_hz
-    basis = np.hstack([np.cos(np.outer(tau, wn)), -np.sin(np.outer(tau, wn)), np.ones((tau.size, 1))])
+    basis = np.hstack(
+        [np.cos(np.outer(tau, wn)), -np.sin(np.outer(tau, wn)), np.ones((tau.size, 1))]
+    )
     wt = np.ones(tau.size)
     wt[np.argmin(np.abs(tau))] = w0
     sw = np.sqrt(wt)
@@ -389,8 +483,14 @@ def ls_fit_state(x: np.ndarray, dt_s: float, freq_hz: np.ndarray) -> np.ndarray:
     return _lsq(basis, x)
 
 
-def refine_frequencies(x: np.ndarray, dt_s: float, freq_hz: np.ndarray, max_step_hz: float,
-                       iters: int = 2, max_points: int = 800) -> np.ndarray:
+def refine_frequencies(
+    x: np.ndarray,
+    dt_s: float,
+    freq_hz: np.ndarray,
+    max_step_hz: float,
+    iters: int = 2,
+    max_points: int = 800,
+) -> np.ndarray:
     """Gauss-Newton refinement of the interpolated frequencies on the window (after Eq. 10).
 
     Non-linear least squares of ``y(τ) = ρ + Σ a_i cos(w_i τ) + b_i sin(w_i τ)`` in all of
@@ -422,9 +522,9 @@ def refine_frequencies(x: np.ndarray, dt_s: float, freq_hz: np.ndarray, max_step
 
     sol, ph, cost = fit(f)
     for _ in range(iters):
-        a, b = sol[:nh], sol[nh:2 * nh]
+        a, b = sol[:nh], sol[nh : 2 * nh]
         cs, sn = np.cos(ph), np.sin(ph)
-        jw = 2.0 * np.pi * tau[:, None] * (-a * sn + b * cs)                  # ∂y/∂f_i
+        jw = 2.0 * np.pi * tau[:, None] * (-a * sn + b * cs)  # ∂y/∂f_i
         jac = np.hstack([cs, sn, np.ones((tau.size, 1)), jw])
         res = xs - np.hstack([cs, sn, np.ones((tau.size, 1))]) @ sol
         step = _lsq(jac, res)
@@ -451,16 +551,16 @@ class FftKalmanPredictor(Predictor):
         super().__init__(sample_dt_s)
         self.config = config or FftKalmanConfig()
         cfg = self.config
-        self._q = np.asarray(cfg.q_levels, dtype=float)                               # (L,)
+        self._q = np.asarray(cfg.q_levels, dtype=float)  # (L,)
         self._tau = np.array([c if c > 0.0 else np.inf for c in cfg.coherence_levels_s])  # (L,)
-        self._decay = np.exp(-self.sample_dt_s / self._tau)                           # (L,) per step
+        self._decay = np.exp(-self.sample_dt_s / self._tau)  # (L,) per step
         self._cap = int(np.ceil(cfg.window_s / self.sample_dt_s)) + 1
         self._min_n = max(8, int(np.ceil(cfg.min_window_s / self.sample_dt_s)))
         self._update_period_s = max(cfg.update_period_s, cfg.min_update_samples * self.sample_dt_s)
         self._n_sel = [max(1, int(round(h / self.sample_dt_s))) for h in cfg.select_horizons_s]
         self._n_sel_arr = np.array(self._n_sel)
-        self._h_sel = self._n_sel_arr * self.sample_dt_s                              # (R,)
-        self._g_sel = np.exp(-self._h_sel[:, None] / self._tau[None, :])              # (R, L)
+        self._h_sel = self._n_sel_arr * self.sample_dt_s  # (R,)
+        self._g_sel = np.exp(-self._h_sel[:, None] / self._tau[None, :])  # (R, L)
         self._alpha_sel = 1.0 - float(np.exp(-self.sample_dt_s / cfg.select_memory_s))
         self._alpha_x = 1.0 - float(np.exp(-self.sample_dt_s / cfg.crossfade_s))
         self._gains: OrderedDict[tuple[Any, ...], np.ndarray] = OrderedDict()
@@ -475,10 +575,10 @@ class FftKalmanPredictor(Predictor):
         nl, nr = self._q.size, self._h_sel.size
         self._m = m
         self._buf: RingBuffer | None = RingBuffer(self._cap, m) if m else None
-        self._freq = np.zeros((m, nh))            # Hz, 0 = unused slot
+        self._freq = np.zeros((m, nh))  # Hz, 0 = unused slot
         self._active = np.zeros((m, nh), bool)
-        self._x = np.zeros((nl, m, 2 * nh + 1))   # [c, s, rho] per level and channel
-        self._k = np.zeros((nl, m, 2 * nh + 1))   # filter gains
+        self._x = np.zeros((nl, m, 2 * nh + 1))  # [c, s, rho] per level and channel
+        self._k = np.zeros((nl, m, 2 * nh + 1))  # filter gains
         self._rot_dt = -1.0
         self._cos = np.ones((m, nh))
         self._sin = np.zeros((m, nh))
@@ -494,8 +594,8 @@ class FftKalmanPredictor(Predictor):
         # filter weighting: per reference horizon r, forecasts waiting n_sel[r] samples for their
         # target, the exponentially weighted MSE per filter, and the weights
         n_max = max(self._n_sel)
-        self._sel_buf = np.full((n_max + 1, nr, nl, m), np.nan)   # ring of queued forecasts
-        self._sel_i = 0                                           # slot of the newest forecasts
+        self._sel_buf = np.full((n_max + 1, nr, nl, m), np.nan)  # ring of queued forecasts
+        self._sel_i = 0  # slot of the newest forecasts
         self._mse = np.ones((nr, nl, m))
         self._n_scored = np.zeros(nr, int)
         self._w = np.full((nr, nl, m), 1.0 / nl)
@@ -521,11 +621,16 @@ class FftKalmanPredictor(Predictor):
 
     def stats(self) -> dict[str, Any]:
         out = super().stats()
-        out.update(frequencies_hz=[[round(f, 5) for f in fc] for fc in self.frequencies_hz],
-                   n_identifications=self.n_identifications, n_handovers=self.n_handovers,
-                   n_gain_solves=self.n_gain_solves,
-                   filter_weights={f'{h:g}s': [[round(float(v), 3) for v in self._w[r, :, c]] for c in range(self._m)]
-                                   for r, h in enumerate(self._h_sel)})
+        out.update(
+            frequencies_hz=[[round(f, 5) for f in fc] for fc in self.frequencies_hz],
+            n_identifications=self.n_identifications,
+            n_handovers=self.n_handovers,
+            n_gain_solves=self.n_gain_solves,
+            filter_weights={
+                f'{h:g}s': [[round(float(v), 3) for v in self._w[r, :, c]] for c in range(self._m)]
+                for r, h in enumerate(self._h_sel)
+            },
+        )
         return out
 
     # -- gains ------------------------------------------------------------------------------
@@ -535,9 +640,11 @@ class FftKalmanPredictor(Predictor):
             return np.ones(amp.size)
         pw = np.maximum(amp, 1e-12) ** 2
         w = pw / pw.mean()
-        return 2.0 ** (np.round(4.0 * np.log2(w)) / 4.0)   # quantised: gain-cache hits, stable Q
+        return 2.0 ** (np.round(4.0 * np.log2(w)) / 4.0)  # quantised: gain-cache hits, stable Q
 
-    def _model(self, freq: np.ndarray, amp: np.ndarray, q: float) -> tuple[np.ndarray, np.ndarray, float]:
+    def _model(
+        self, freq: np.ndarray, amp: np.ndarray, q: float
+    ) -> tuple[np.ndarray, np.ndarray, float]:
         """(f_active, Q, R) of one filter in relative units (Eq. 14)."""
         cfg = self.config
         act = np.flatnonzero(freq > 0.0)
@@ -560,8 +667,8 @@ class FftKalmanPredictor(Predictor):
                 ka, _ = observer_gain(f_act, self.sample_dt_s, qm, r, float(g))
                 self.n_gain_solves += 1
                 k = np.zeros(2 * nh + 1)
-                k[act] = ka[:act.size]
-                k[nh + act] = ka[act.size:2 * act.size]
+                k[act] = ka[: act.size]
+                k[nh + act] = ka[act.size : 2 * act.size]
                 k[-1] = ka[-1]
                 self._gains[key] = k
                 if len(self._gains) > cfg.gain_cache_size:
@@ -578,7 +685,7 @@ class FftKalmanPredictor(Predictor):
         self._rot_dt = dt_s
 
     def _set_selection_rotation(self) -> None:
-        wh = 2.0 * np.pi * self._freq[None] * self._h_sel[:, None, None]      # (R, m, N)
+        wh = 2.0 * np.pi * self._freq[None] * self._h_sel[:, None, None]  # (R, m, N)
         self._cos_sel, self._sin_sel = np.cos(wh), np.sin(wh)
 
     # -- Predictor ----------------------------------------------------------------------------
@@ -600,11 +707,11 @@ class FftKalmanPredictor(Predictor):
                 # Eq. 15-16: propagate x⁻ = A x⁺ over the actual step, correct with the gains
                 if abs(dt_s - self._rot_dt) > 1e-9 * self.sample_dt_s:
                     self._set_rotation(dt_s)
-                c, s = self._x[..., :nh], self._x[..., nh:2 * nh]
+                c, s = self._x[..., :nh], self._x[..., nh : 2 * nh]
                 c_new = self._g_step * (self._cos * c - self._sin * s)
                 s_new = self._g_step * (self._sin * c + self._cos * s)
-                self._x[..., :nh], self._x[..., nh:2 * nh] = c_new, s_new
-                e = y - (c_new.sum(axis=-1) + self._x[..., -1])                   # (L, m)
+                self._x[..., :nh], self._x[..., nh : 2 * nh] = c_new, s_new
+                e = y - (c_new.sum(axis=-1) + self._x[..., -1])  # (L, m)
                 self._x += self._k * e[..., None]
                 e_best = np.sum(self._w[0] * e, axis=0)
                 self._innov_var += 0.01 * (e_best * e_best - self._innov_var)
@@ -625,14 +732,14 @@ class FftKalmanPredictor(Predictor):
     def _level_forecasts(self, cw: np.ndarray, sw: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Eq. 24-25 for every filter: cos/sin(w h) (m, N, k), decay g (L, k) -> (L, m, k)."""
         nh = self.config.n_harmonics
-        c, s = self._x[..., :nh], self._x[..., nh:2 * nh]                       # (L, m, N)
+        c, s = self._x[..., :nh], self._x[..., nh : 2 * nh]  # (L, m, N)
         osc = np.einsum('lmn,mnk->lmk', c, cw) - np.einsum('lmn,mnk->lmk', s, sw)
         return g[:, None, :] * osc + self._x[..., -1:]
 
     def _queue_selection_forecasts(self) -> None:
         """Queue each filter's forecast at every reference horizon; scored when the target arrives."""
         nh = self.config.n_harmonics
-        c, s = self._x[None, ..., :nh], self._x[None, ..., nh:2 * nh]           # (1, L, m, N)
+        c, s = self._x[None, ..., :nh], self._x[None, ..., nh : 2 * nh]  # (1, L, m, N)
         osc = np.sum(self._cos_sel[:, None] * c - self._sin_sel[:, None] * s, axis=-1)  # (R, L, m)
         self._sel_buf[self._sel_i] = self._g_sel[..., None] * osc + self._x[None, ..., -1]
 
@@ -645,14 +752,14 @@ class FftKalmanPredictor(Predictor):
         dominates every MSE, where MSE-ratio weights would barely discriminate.
         """
         n_ring = self._sel_buf.shape[0]
-        if steps != 1:                 # a gap: the queued forecasts no longer match sample slots
+        if steps != 1:  # a gap: the queued forecasts no longer match sample slots
             self._sel_buf[:] = np.nan
             self._sel_i = (self._sel_i + 1) % n_ring
             return
         self._sel_i = (self._sel_i + 1) % n_ring
         r_idx = np.arange(self._h_sel.size)
-        due = self._sel_buf[(self._sel_i - self._n_sel_arr) % n_ring, r_idx]    # (R, L, m)
-        ok = np.all(np.isfinite(due), axis=(1, 2))                               # (R,)
+        due = self._sel_buf[(self._sel_i - self._n_sel_arr) % n_ring, r_idx]  # (R, L, m)
+        ok = np.all(np.isfinite(due), axis=(1, 2))  # (R,)
         if np.any(ok):
             err2 = (due[ok] - y) ** 2
             first = self._n_scored[ok] == 0
@@ -660,7 +767,7 @@ class FftKalmanPredictor(Predictor):
             mse = np.where(first[:, None, None], err2, mse + self._alpha_sel * (err2 - mse))
             self._mse[ok] = mse
             self._n_scored[ok] += 1
-            best = np.argmin(mse, axis=1)                                        # (R', m)
+            best = np.argmin(mse, axis=1)  # (R', m)
             target = np.zeros_like(mse)
             np.put_along_axis(target, best[:, None, :], 1.0, axis=1)
             self._w[ok] += self._alpha_x * (target - self._w[ok])
@@ -673,31 +780,49 @@ class FftKalmanPredictor(Predictor):
         nh = cfg.n_harmonics
         win = self._buf.last(self._cap)
         xc = win[:, ch]
-        h = identify_harmonics(xc, self.sample_dt_s, nh, zero_pad=cfg.zero_pad, window=cfg.window,
-                               f_min_hz=cfg.f_min_hz, f_max_hz=cfg.f_max_hz,
-                               min_peak_rel=cfg.min_peak_rel,
-                               min_separation_bins=cfg.min_separation_bins)
+        h = identify_harmonics(
+            xc,
+            self.sample_dt_s,
+            nh,
+            zero_pad=cfg.zero_pad,
+            window=cfg.window,
+            f_min_hz=cfg.f_min_hz,
+            f_max_hz=cfg.f_max_hz,
+            min_peak_rel=cfg.min_peak_rel,
+            min_separation_bins=cfg.min_separation_bins,
+        )
         self._sig_var[ch] = max(float(np.var(xc)), 1e-300)
         order = np.argsort(h.freq_hz)
         n_new = order.size
         f_new = np.zeros(nh)
-        f_new[:n_new] = refine_frequencies(xc, self.sample_dt_s, h.freq_hz[order], 0.5 * h.resolution_hz,
-                                           cfg.refine_iters)
+        f_new[:n_new] = refine_frequencies(
+            xc, self.sample_dt_s, h.freq_hz[order], 0.5 * h.resolution_hz, cfg.refine_iters
+        )
         amp = np.zeros(nh)
         amp[:n_new] = h.amp[order]
         old_act = self._active[ch]
         f_old = self._freq[ch]
         if self._identified[ch]:
             n_old = int(old_act.sum())
-            if n_old == n_new and (n_new == 0 or np.max(np.abs(f_new[:n_new] - f_old[:n_old]))
-                                   <= cfg.retune_tol_bins * h.resolution_hz):
+            if n_old == n_new and (
+                n_new == 0
+                or np.max(np.abs(f_new[:n_new] - f_old[:n_old]))
+                <= cfg.retune_tol_bins * h.resolution_hz
+            ):
                 return  # hysteresis: keep frequencies, states and gains
-            x_new = np.stack([
-                reproject(f_old[old_act],
-                          np.concatenate([xl[:nh][old_act], xl[nh:2 * nh][old_act], xl[-1:]]),
-                          f_new[:n_new], cfg.handover_span_s, match_tol_hz=h.resolution_hz,
-                          ridge=cfg.handover_ridge)
-                for xl in self._x[:, ch]])
+            x_new = np.stack(
+                [
+                    reproject(
+                        f_old[old_act],
+                        np.concatenate([xl[:nh][old_act], xl[nh : 2 * nh][old_act], xl[-1:]]),
+                        f_new[:n_new],
+                        cfg.handover_span_s,
+                        match_tol_hz=h.resolution_hz,
+                        ridge=cfg.handover_ridge,
+                    )
+                    for xl in self._x[:, ch]
+                ]
+            )
             self.n_handovers += 1
         else:
             x0 = ls_fit_state(xc, self.sample_dt_s, f_new[:n_new])
@@ -709,7 +834,7 @@ class FftKalmanPredictor(Predictor):
         self._active[ch] = f_new > 0.0
         self._x[:, ch] = 0.0
         self._x[:, ch, :n_new] = x_new[:, :n_new]
-        self._x[:, ch, nh:nh + n_new] = x_new[:, n_new:2 * n_new]
+        self._x[:, ch, nh : nh + n_new] = x_new[:, n_new : 2 * n_new]
         self._x[:, ch, -1] = x_new[:, -1]
         self._k[:, ch] = self._gain(f_new, amp)
         self._rot_dt = -1.0
@@ -730,10 +855,10 @@ class FftKalmanPredictor(Predictor):
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
         if self._m == 0 or not np.any(self._identified):
             return self._persistence(horizons_s)
-        wh = 2.0 * np.pi * self._freq[:, :, None] * horizons_s[None, None, :]        # (m, N, k)
-        g = np.exp(-horizons_s[None, :] / self._tau[:, None])                        # (L, k) decay
-        yl = self._level_forecasts(np.cos(wh), np.sin(wh), g)                        # (L, m, k), Eq. 24-25
-        out = np.sum(self._horizon_weights(horizons_s) * yl, axis=0).T               # (k, m)
+        wh = 2.0 * np.pi * self._freq[:, :, None] * horizons_s[None, None, :]  # (m, N, k)
+        g = np.exp(-horizons_s[None, :] / self._tau[:, None])  # (L, k) decay
+        yl = self._level_forecasts(np.cos(wh), np.sin(wh), g)  # (L, m, k), Eq. 24-25
+        out = np.sum(self._horizon_weights(horizons_s) * yl, axis=0).T  # (k, m)
         if not np.all(self._identified):
             out[:, ~self._identified] = self._persistence(horizons_s)[:, ~self._identified]
         return out
@@ -744,7 +869,7 @@ class FftKalmanPredictor(Predictor):
         (state blended with the shortest reference horizon's weights)."""
         nh = self.config.n_harmonics
         xb = np.einsum('lm,lmn->mn', self._w[0], self._x)
-        c, s = xb[:, :nh], xb[:, nh:2 * nh]
+        c, s = xb[:, :nh], xb[:, nh : 2 * nh]
         return np.hypot(c, s), np.arctan2(s, c)
 
     @property
@@ -756,7 +881,9 @@ class FftKalmanPredictor(Predictor):
         """A, C, Q, R, K, P of a channel's current active model (relative units) for one filter."""
         act = self._active[channel]
         g = float(self._decay[level])
-        f_act, qm, r = self._model(self._freq[channel], self._amp_fft[channel], float(self._q[level]))
+        f_act, qm, r = self._model(
+            self._freq[channel], self._amp_fft[channel], float(self._q[level])
+        )
         k, p = observer_gain(f_act, self.sample_dt_s, qm, r, g)
         a, c = oscillator_model(f_act, self.sample_dt_s, g)
         nh = self.config.n_harmonics

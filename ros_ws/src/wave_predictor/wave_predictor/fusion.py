@@ -16,6 +16,7 @@ A step that is not one nominal sample (a gap, a reset) restarts the average from
 forecast. Forecasts at any h in [0, H] are read by linear interpolation on the grid, beyond H
 from the raw predictor.
 """
+
 from __future__ import annotations
 
 from typing import Any
@@ -43,8 +44,8 @@ class FusedPredictor(Predictor):
         self.name = inner.name
         self.alpha = float(alpha)
         n = max(1, int(np.ceil(horizon_s / inner.sample_dt_s - 1e-9)))
-        self._grid = np.arange(n + 1) * inner.sample_dt_s          # (K,) horizons 0..H
-        self._fused: np.ndarray | None = None                      # (K, m)
+        self._grid = np.arange(n + 1) * inner.sample_dt_s  # (K,) horizons 0..H
+        self._fused: np.ndarray | None = None  # (K, m)
         self.restarts = 0
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
@@ -56,11 +57,11 @@ class FusedPredictor(Predictor):
                 self.restarts += 1
             self._fused = raw
             return
-        shifted = np.vstack([self._fused[1:], raw[-1:]])          # S_{k-1}(h + dt)
+        shifted = np.vstack([self._fused[1:], raw[-1:]])  # S_{k-1}(h + dt)
         self._fused = self.alpha * raw + (1.0 - self.alpha) * shifted
 
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
-        if self.alpha >= 1.0:               # no fusion: the raw forecast itself, off the grid too
+        if self.alpha >= 1.0:  # no fusion: the raw forecast itself, off the grid too
             return self.inner.predict(horizons_s)
         assert self._fused is not None
         g = self._grid

@@ -33,6 +33,7 @@ fields, unprefixed (``window_s``, ``n_harmonics``, ... for fft_kalman; ``order_s
 reads the deck through a replica of the wave platform's limits (:mod:`wave_predictor.oracle`)
 and subscribes /deck/pose_true as well.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -47,20 +48,30 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 
+from wave_predictor.ar import ArConfig
+from wave_predictor.base import Predictor, PredictorError
+from wave_predictor.fusion import FusedPredictor
+from wave_predictor.registry import (
+    PREDICTORS,
+    OracleScenario,
+    OracleSeed,
+    OracleWorld,
+    PredictorNodeConfig,
+    make_predictor,
+)
 from wavecomp_common.config import ConfigError
-from wavecomp_common.contract import DECK_POSE_FILTERED, DECK_POSE_PREDICTED, DECK_POSE_TRUE, FRAME_WORLD
+from wavecomp_common.contract import (
+    DECK_POSE_FILTERED,
+    DECK_POSE_PREDICTED,
+    DECK_POSE_TRUE,
+    FRAME_WORLD,
+)
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import DOF_NAMES, hrp_of, pose_defect, pose_to_vector
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
 from wavecomp_common.transport import QosWatch
-
-from wave_predictor.base import Predictor, PredictorError
-from wave_predictor.ar import ArConfig
-from wave_predictor.fusion import FusedPredictor
-from wave_predictor.registry import (PREDICTORS, OracleScenario, OracleSeed, OracleWorld, PredictorNodeConfig,
-                                     make_predictor)
 
 NODE_NAME = 'wave_predictor'
 
@@ -93,21 +104,32 @@ class PredictorNode(Node):
             from wave_sim.sea import SeaConfig
             from wave_sim.ship import ShipConfig
             from wave_sim.wave_platform import WavePlatformLimits
+
             sea = _declare(self, SeaConfig, 'sea.')
             ship = _declare(self, ShipConfig, 'ship.')
             limits = _declare(self, WavePlatformLimits, 'wave_platform.')
             physics_hz = _declare(self, OracleWorld, 'world.').physics_hz
             scenario = _declare(self, OracleScenario, 'sim.')
             seed = _declare(self, OracleSeed).seed
-            extra = {'sea': sea, 'ship': ship, 'seed': seed, 'platform': limits, 'physics_hz': physics_hz,
-                     'scenario': scenario}
+            extra = {
+                'sea': sea,
+                'ship': ship,
+                'seed': seed,
+                'platform': limits,
+                'physics_hz': physics_hz,
+                'scenario': scenario,
+            }
         self.predictor_config = pcfg
-        self.predictor: Predictor = make_predictor(predictor, self.cfg.sample_dt_s, config=pcfg, **extra)
+        self.predictor: Predictor = make_predictor(
+            predictor, self.cfg.sample_dt_s, config=pcfg, **extra
+        )
         if self.cfg.fusion_alpha < 1.0:
-            self.predictor = FusedPredictor(self.predictor, self.cfg.fusion_alpha, self.cfg.horizon_s)
+            self.predictor = FusedPredictor(
+                self.predictor, self.cfg.fusion_alpha, self.cfg.horizon_s
+            )
 
         n = self.cfg.n_poses
-        self._offsets_s = np.arange(n) * self.cfg.path_dt_s                     # (n,) horizons [s]
+        self._offsets_s = np.arange(n) * self.cfg.path_dt_s  # (n,) horizons [s]
         self._offsets_ns = np.round(self._offsets_s * NS).astype(np.int64)
         self._path = Path()
         self._path.header.frame_id = FRAME_WORLD
@@ -118,15 +140,15 @@ class PredictorNode(Node):
         self.rejections = Rejections(self)
         self.accepted = 0
         self.published = 0
-        self.coasted = 0                        # ticks answered by an open-loop forecast
+        self.coasted = 0  # ticks answered by an open-loop forecast
         self.empty_paths = 0
-        self._gave_up = False                   # empty Paths are being published for this outage
+        self._gave_up = False  # empty Paths are being published for this outage
         self.gap_resets = 0
         self.truth_samples = 0
         self._cost_us = 0.0
-        self._last_ns: int | None = None        # last handled stamp (accepted or answered)
-        self._good_ns: int | None = None        # last accepted stamp (the predictor's t_last)
-        self._xy_yaw = np.zeros(3)              # x, y, yaw of the newest good input
+        self._last_ns: int | None = None  # last handled stamp (accepted or answered)
+        self._good_ns: int | None = None  # last accepted stamp (the predictor's t_last)
+        self._xy_yaw = np.zeros(3)  # x, y, yaw of the newest good input
         self._rej_at_last_diag = 0
         self._event = ''
 
@@ -136,15 +158,20 @@ class PredictorNode(Node):
         if predictor == 'oracle':
             self.sub_true = qw.subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth)
         self.diag = DiagnosticsPublisher(self, hardware_id=NODE_NAME)
-        self.diag_timer = self.create_timer(self.cfg.diagnostics_period_s, self._publish_diagnostics)
+        self.diag_timer = self.create_timer(
+            self.cfg.diagnostics_period_s, self._publish_diagnostics
+        )
         label = ''
         if predictor == 'oracle':
-            label = (f" [ORACLE: simulation only, reads the future from the seed; the {extra['scenario'].scenario} "
-                     f"deck through a replica of the wave platform's limits at {extra['physics_hz']:g} Hz]")
+            label = (
+                f" [ORACLE: simulation only, reads the future from the seed; the {extra['scenario'].scenario} "
+                f"deck through a replica of the wave platform's limits at {extra['physics_hz']:g} Hz]"
+            )
         self.get_logger().info(
             f'{NODE_NAME}: predictor {predictor}{label}, horizon {self.cfg.horizon_s} s, '
             f'{n} poses every {self.cfg.path_dt_s} s, nominal input period {self.cfg.sample_dt_s} s, '
-            f'gap reset {self.cfg.gap_reset_s} s')
+            f'gap reset {self.cfg.gap_reset_s} s'
+        )
 
     # ---------------------------------------------------------------- input
     @staticmethod
@@ -171,7 +198,7 @@ class PredictorNode(Node):
         w0 = time.perf_counter()
         try:
             self.predictor.update(self._t_s(t_ns), hrp_of(v6))
-        except PredictorError as exc:       # defensive: the checks above should make this unreachable
+        except PredictorError as exc:  # defensive: the checks above should make this unreachable
             self.rejections.reject('predictor_error', str(exc))
             self._answer_from_state(t_ns)
             return
@@ -196,12 +223,17 @@ class PredictorNode(Node):
 
     def _publish_empty(self, t_ns: int) -> None:
         """An empty Path stamped t_ns: 'no forecast' (the controller holds on it)."""
-        if not self._gave_up:                     # once per outage
+        if not self._gave_up:  # once per outage
             self._gave_up = True
             self.get_logger().warning(
-                'no valid input ' + ('yet' if self._good_ns is None else
-                                     f'for more than coast_limit_s {self.cfg.coast_limit_s} s') +
-                ': answering with empty Paths (no forecast)')
+                'no valid input '
+                + (
+                    'yet'
+                    if self._good_ns is None
+                    else f'for more than coast_limit_s {self.cfg.coast_limit_s} s'
+                )
+                + ': answering with empty Paths (no forecast)'
+            )
         msg = Path()
         msg.header.frame_id = FRAME_WORLD
         ns_to_stamp(t_ns, msg.header.stamp)
@@ -223,7 +255,9 @@ class PredictorNode(Node):
         """One Path stamped t_ns: (n, 3) heave/roll/pitch forecasts at t_ns + offsets."""
         x, y, yaw = self._xy_yaw
         n = hrp.shape[0]
-        quats = Rotation.from_euler('xyz', np.column_stack([hrp[:, 1], hrp[:, 2], np.full(n, yaw)])).as_quat()
+        quats = Rotation.from_euler(
+            'xyz', np.column_stack([hrp[:, 1], hrp[:, 2], np.full(n, yaw)])
+        ).as_quat()
         path = self._path
         ns_to_stamp(t_ns, path.header.stamp)
         for i, ps in enumerate(path.poses):
@@ -239,13 +273,18 @@ class PredictorNode(Node):
         """The key/values published on /diagnostics."""
         st = self.predictor.stats()
         vals: dict[str, object] = {
-            'predictor': self.predictor_name, 'healthy': self.predictor.healthy,
-            'accepted': self.accepted, 'published': self.published, 'coasted_outputs': self.coasted,
+            'predictor': self.predictor_name,
+            'healthy': self.predictor.healthy,
+            'accepted': self.accepted,
+            'published': self.published,
+            'coasted_outputs': self.coasted,
             'empty_paths': self.empty_paths,
-            'rejected_total': self.rejections.total, 'gap_resets': self.gap_resets,
+            'rejected_total': self.rejections.total,
+            'gap_resets': self.gap_resets,
             'qos_reliability': self.qos_watch.config.qos_reliability,
             'incompatible_qos': self.qos_watch.incompatible_total,
-            'horizon_s': self.cfg.horizon_s, 'path_poses': self.cfg.n_poses,
+            'horizon_s': self.cfg.horizon_s,
+            'path_poses': self.cfg.n_poses,
             'cost_us_per_sample': f'{self._cost_us:.1f}',
         }
         for reason, count in sorted(self.rejections.counts.items()):
@@ -255,12 +294,24 @@ class PredictorNode(Node):
             for name, fc in zip(DOF_NAMES, freqs):
                 vals[f'frequencies_hz.{name}'] = ','.join(f'{f:.4f}' for f in fc)
         weights = st.get('filter_weights')
-        if weights is not None:          # fft_kalman: per DOF, the dominant filter at each reference horizon
-            for c, name in enumerate(DOF_NAMES[:len(next(iter(weights.values()), []))]):
+        if (
+            weights is not None
+        ):  # fft_kalman: per DOF, the dominant filter at each reference horizon
+            for c, name in enumerate(DOF_NAMES[: len(next(iter(weights.values()), []))]):
                 vals[f'filter_weights.{name}'] = ' '.join(
-                    f'{h}:' + '/'.join(f'{w:.2f}' for w in per_ch[c]) for h, per_ch in weights.items())
-        for key in ('n_identifications', 'n_handovers', 'n_gain_solves', 'order', 'decimation',
-                    'input_delay_s', 'n_truth', 'label'):
+                    f'{h}:' + '/'.join(f'{w:.2f}' for w in per_ch[c])
+                    for h, per_ch in weights.items()
+                )
+        for key in (
+            'n_identifications',
+            'n_handovers',
+            'n_gain_solves',
+            'order',
+            'decimation',
+            'input_delay_s',
+            'n_truth',
+            'label',
+        ):
             if key in st:
                 vals[key] = st[key]
         if self.predictor_name == 'oracle':
@@ -279,7 +330,9 @@ class PredictorNode(Node):
         if self._event:
             parts.append(self._event)
         if not healthy:
-            parts.append('predictor not converged (fallback forecast)' if self.accepted else 'no input yet')
+            parts.append(
+                'predictor not converged (fallback forecast)' if self.accepted else 'no input yet'
+            )
         if new_rej:
             parts.append('rejected inputs in the last period')
         msg = '; '.join(parts) or 'ok'

@@ -41,6 +41,7 @@ which is the deck's tracking error when the node's sea/ship/seed/platform parame
 wave_sim's and absorbs a mismatch otherwise (e.g. a deck driven by a measured record). Set
 ``input_delay_s = 0`` to forecast the true deck itself.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -49,9 +50,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from wavecomp_common.config import param, validate
-
 from wave_predictor.base import Predictor, PredictorError
+from wavecomp_common.config import param, validate
 
 
 class MotionModel(Protocol):
@@ -82,8 +82,9 @@ class PlatformReference(Protocol):
 class OracleConfig:
     """Tunables of :class:`OraclePredictor` (the sea/ship/seed come with the model)."""
 
-    input_delay_s: float = param(0.0, 0.0, 5.0, 's',
-                                 'sensor + filter delay of the input: forecast model(t + h − delay)')
+    input_delay_s: float = param(
+        0.0, 0.0, 5.0, 's', 'sensor + filter delay of the input: forecast model(t + h − delay)'
+    )
     use_true_offset: bool = param(True, doc='add (pose_true − model) at the latest true stamp')
 
     def __post_init__(self) -> None:
@@ -108,19 +109,21 @@ class PlatformReplica:
     #: targets evaluated per call of the model while catching up (bounds the memory of one call)
     CHUNK = 2048
 
-    def __init__(self, target: MotionModel, reference: PlatformReference, keep_s: float = 2.0) -> None:
+    def __init__(
+        self, target: MotionModel, reference: PlatformReference, keep_s: float = 2.0
+    ) -> None:
         h = float(reference.dt_s)
         if not (h > 0.0 and math.isfinite(h)) or not (keep_s >= 0.0 and math.isfinite(keep_s)):
             msg = f'oracle: platform replica needs dt_s > 0 and keep_s >= 0, got {h!r}, {keep_s!r}'
             raise PredictorError(msg)
         self.target, self.reference, self.h, self.keep_s = target, reference, h, float(keep_s)
-        self.restarts = 0                                      # re-runs from t = 0 (reads older than the history)
+        self.restarts = 0  # re-runs from t = 0 (reads older than the history)
         self._restart()
         self.restarts = 0
 
     def _restart(self) -> None:
         self.reference.reset(np.asarray(self.target.motion(0.0), dtype=float).reshape(3))
-        self._n0 = 0                                           # grid index of self._rows[0]
+        self._n0 = 0  # grid index of self._rows[0]
         self._rows = np.asarray(self.reference.hrp, dtype=float).reshape(1, 3)
         self.restarts += 1
 
@@ -178,9 +181,15 @@ class OraclePredictor(Predictor):
 
     name = 'oracle'
 
-    def __init__(self, sample_dt_s: float, model: MotionModel, config: OracleConfig | None = None,
-                 input_delay_s: float | None = None, channels: tuple[int, ...] = (0, 1, 2),
-                 platform: PlatformReplica | None = None) -> None:
+    def __init__(
+        self,
+        sample_dt_s: float,
+        model: MotionModel,
+        config: OracleConfig | None = None,
+        input_delay_s: float | None = None,
+        channels: tuple[int, ...] = (0, 1, 2),
+        platform: PlatformReplica | None = None,
+    ) -> None:
         super().__init__(sample_dt_s)
         self.channels = tuple(int(c) for c in channels)
         if not self.channels or any(c not in (0, 1, 2) for c in self.channels):
@@ -220,7 +229,7 @@ class OraclePredictor(Predictor):
         if y.size != len(self.channels):
             msg = f'oracle: expected {len(self.channels)} channels {self.channels}, got {y.size}'
             raise PredictorError(msg)
-        if self.platform is not None:       # forecasts read from t − d on; truth stamps come near t
+        if self.platform is not None:  # forecasts read from t − d on; truth stamps come near t
             self.platform.forget_before(t_s - self.config.input_delay_s)
 
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
@@ -238,9 +247,13 @@ class OraclePredictor(Predictor):
 
     def stats(self) -> dict[str, Any]:
         out = super().stats()
-        out.update(input_delay_s=self.config.input_delay_s, truth_offset=[float(v) for v in self._offset],
-                   n_truth=self._n_truth, label='ORACLE (simulation only: reads the future from the seed)',
-                   platform_limited=self.platform is not None)
+        out.update(
+            input_delay_s=self.config.input_delay_s,
+            truth_offset=[float(v) for v in self._offset],
+            n_truth=self._n_truth,
+            label='ORACLE (simulation only: reads the future from the seed)',
+            platform_limited=self.platform is not None,
+        )
         if self.platform is not None:
             out['platform_clips'] = self.platform.counts
         return out
@@ -250,21 +263,31 @@ def build_deck_model(sea: Any = None, ship: Any = None, seed: int = 1) -> Motion
     """wave_sim's DeckMotionModel for a sea/ship config and seed (defaults: Beaufort 4, vessel)."""
     from wave_sim.sea import SeaConfig
     from wave_sim.ship import DeckMotionModel, ShipConfig
-    return DeckMotionModel(sea if sea is not None else SeaConfig(),
-                           ship if ship is not None else ShipConfig(), int(seed))
+
+    return DeckMotionModel(
+        sea if sea is not None else SeaConfig(),
+        ship if ship is not None else ShipConfig(),
+        int(seed),
+    )
 
 
 def build_step_target(height_m: float, time_s: float) -> MotionModel:
     """wave_sim's step-scenario deck target (HeaveStep): heave ``height_m`` from ``time_s`` on."""
     from wave_sim.wave_platform import HeaveStep
+
     return HeaveStep(height_m, time_s)
 
 
-def build_platform_replica(target: MotionModel, limits: Any = None, physics_hz: float = 250.0) -> PlatformReplica:
+def build_platform_replica(
+    target: MotionModel, limits: Any = None, physics_hz: float = 250.0
+) -> PlatformReplica:
     """A replica of wave_sim's wave platform (WavePlatformLimits ``limits``, default Table 1) at ``physics_hz``."""
     from wave_sim.wave_platform import WavePlatformLimits, WavePlatformReference
+
     if not (physics_hz > 0.0 and math.isfinite(physics_hz)):
         msg = f'oracle: physics_hz must be a finite number > 0, got {physics_hz!r}'
         raise PredictorError(msg)
-    ref = WavePlatformReference(limits if limits is not None else WavePlatformLimits(), 1.0 / physics_hz)
+    ref = WavePlatformReference(
+        limits if limits is not None else WavePlatformLimits(), 1.0 / physics_hz
+    )
     return PlatformReplica(target, ref)

@@ -1,13 +1,13 @@
 """Persistence baseline: no prediction, the forecast is the newest sample at every horizon."""
+
 from __future__ import annotations
 
 import dataclasses
 
 import numpy as np
 
-from wavecomp_common.config import validate
-
 from wave_predictor.base import Predictor
+from wavecomp_common.config import validate
 
 
 @dataclasses.dataclass(frozen=True)

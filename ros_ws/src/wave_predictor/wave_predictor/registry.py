@@ -1,18 +1,23 @@
 """Predictor registry: one name per predictor, its config dataclass and its factory."""
+
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable, NamedTuple
-
-from wavecomp_common.config import ConfigError, flatten, from_mapping, param, validate
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
 from wave_predictor.base import Predictor
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
-from wave_predictor.oracle import (OracleConfig, OraclePredictor, build_deck_model, build_platform_replica,
-                                   build_step_target)
+from wave_predictor.oracle import (
+    OracleConfig,
+    OraclePredictor,
+    build_deck_model,
+    build_platform_replica,
+    build_step_target,
+)
 from wave_predictor.persistence import PersistenceConfig, PersistencePredictor
-
+from wavecomp_common.config import ConfigError, flatten, from_mapping, param, validate
 
 #: Paths longer than this are refused at configuration (the controller rejects > 100 000 poses).
 MAX_PATH_POSES = 100_000
@@ -22,22 +27,44 @@ MAX_PATH_POSES = 100_000
 class PredictorNodeConfig:
     """Parameters common to every predictor node."""
 
-    horizon_s: float = param(1.0, 0.0, 60.0, 's', 'last pose of the Path is this far ahead of the input stamp')
-    path_dt_s: float = param(0.05, 0.001, 5.0, 's', 'time step between Path poses (the graph runs with this)')
-    sample_dt_s: float = param(0.02, 0.0001, 10.0, 's', 'nominal input period (sizes buffers and Kalman gains)')
-    gap_reset_s: float = param(0.5, 0.001, 3600.0, 's', 'input gap after which the predictor re-initialises')
-    coast_limit_s: float = param(1.0, 0.0, 60.0, 's',
-                                 'on invalid input, forecast open-loop from the model this long, then publish empty Paths')
-    diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'node-clock (sim-time) period of /diagnostics')
-    fusion_alpha: float = param(0.3, 0.01, 1.0, '',
-                                'forecast fusion: weight of the newest forecast of each future instant '
-                                '(1 = off; wave_predictor.fusion)')
+    horizon_s: float = param(
+        1.0, 0.0, 60.0, 's', 'last pose of the Path is this far ahead of the input stamp'
+    )
+    path_dt_s: float = param(
+        0.05, 0.001, 5.0, 's', 'time step between Path poses (the graph runs with this)'
+    )
+    sample_dt_s: float = param(
+        0.02, 0.0001, 10.0, 's', 'nominal input period (sizes buffers and Kalman gains)'
+    )
+    gap_reset_s: float = param(
+        0.5, 0.001, 3600.0, 's', 'input gap after which the predictor re-initialises'
+    )
+    coast_limit_s: float = param(
+        1.0,
+        0.0,
+        60.0,
+        's',
+        'on invalid input, forecast open-loop from the model this long, then publish empty Paths',
+    )
+    diagnostics_period_s: float = param(
+        1.0, 0.05, 60.0, 's', 'node-clock (sim-time) period of /diagnostics'
+    )
+    fusion_alpha: float = param(
+        0.3,
+        0.01,
+        1.0,
+        '',
+        'forecast fusion: weight of the newest forecast of each future instant '
+        '(1 = off; wave_predictor.fusion)',
+    )
 
     def __post_init__(self) -> None:
         validate(self)
         if self.n_poses > MAX_PATH_POSES:
-            msg = (f'horizon_s / path_dt_s = {self.horizon_s} / {self.path_dt_s} gives {self.n_poses} poses; '
-                   f'at most {MAX_PATH_POSES} allowed')
+            msg = (
+                f'horizon_s / path_dt_s = {self.horizon_s} / {self.path_dt_s} gives {self.n_poses} poses; '
+                f'at most {MAX_PATH_POSES} allowed'
+            )
             raise ConfigError(msg)
 
     @property
@@ -60,7 +87,9 @@ class OracleSeed:
 class OracleWorld:
     """The oracle's ``world.physics_hz``: wave_sim's physics rate, the step of its wave-platform reference."""
 
-    physics_hz: float = param(250.0, 240.0, 2000.0, 'Hz', "wave_sim's world.physics_hz (its wave-platform step)")
+    physics_hz: float = param(
+        250.0, 240.0, 2000.0, 'Hz', "wave_sim's world.physics_hz (its wave-platform step)"
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -70,8 +99,12 @@ class OracleWorld:
 class OracleScenario:
     """The oracle's ``sim.scenario``, ``sim.step_height_m``, ``sim.step_time_s``: wave_sim's deck target."""
 
-    scenario: str = param('sea', choices=('sea', 'step'), doc="wave_sim's sim.scenario: the sea or the heave step")
-    step_height_m: float = param(0.5, -1.5, 1.5, 'm', "wave_sim's sim.step_height_m (step scenario)")
+    scenario: str = param(
+        'sea', choices=('sea', 'step'), doc="wave_sim's sim.scenario: the sea or the heave step"
+    )
+    step_height_m: float = param(
+        0.5, -1.5, 1.5, 'm', "wave_sim's sim.step_height_m (step scenario)"
+    )
     step_time_s: float = param(5.0, 0.0, 3600.0, 's', "wave_sim's sim.step_time_s (step scenario)")
 
     def __post_init__(self) -> None:
@@ -84,12 +117,21 @@ class PredictorSpec(NamedTuple):
     config_cls: type
     factory: Callable[..., Predictor]
     summary: str
-    node: bool   # has a ROS node executable
+    node: bool  # has a ROS node executable
 
 
-def _oracle(dt: float, cfg: OracleConfig, model: Any = None, sea: Any = None, ship: Any = None,
-            seed: int = 1, channels: tuple[int, ...] = (0, 1, 2), platform: Any = None,
-            physics_hz: float | None = None, scenario: OracleScenario | None = None) -> Predictor:
+def _oracle(
+    dt: float,
+    cfg: OracleConfig,
+    model: Any = None,
+    sea: Any = None,
+    ship: Any = None,
+    seed: int = 1,
+    channels: tuple[int, ...] = (0, 1, 2),
+    platform: Any = None,
+    physics_hz: float | None = None,
+    scenario: OracleScenario | None = None,
+) -> Predictor:
     """The oracle of ``model`` (else wave_sim's deck target for sea/ship/seed or the step ``scenario``).
 
     ``platform`` (WavePlatformLimits) reads the deck through a replica of wave_sim's wave platform
@@ -98,16 +140,23 @@ def _oracle(dt: float, cfg: OracleConfig, model: Any = None, sea: Any = None, sh
     """
     step = scenario is not None and scenario.scenario == 'step'
     if model is None:
-        model = (build_step_target(scenario.step_height_m, scenario.step_time_s) if step and scenario
-                 else build_deck_model(sea, ship, seed))
+        model = (
+            build_step_target(scenario.step_height_m, scenario.step_time_s)
+            if step and scenario
+            else build_deck_model(sea, ship, seed)
+        )
     elif step:
-        raise ConfigError("oracle: scenario 'step' builds its own deck target; do not pass model= as well")
+        raise ConfigError(
+            "oracle: scenario 'step' builds its own deck target; do not pass model= as well"
+        )
     replica = None
     if platform is not None:
         hz = OracleWorld().physics_hz if physics_hz is None else float(physics_hz)
         replica = build_platform_replica(model, platform, hz)
     elif physics_hz is not None:
-        raise ConfigError('oracle: physics_hz without platform= (the wave platform limits) has no effect')
+        raise ConfigError(
+            'oracle: physics_hz without platform= (the wave platform limits) has no effect'
+        )
     return OraclePredictor(dt, model, cfg, channels=channels, platform=replica)
 
 
@@ -118,24 +167,49 @@ def _ls_ar(dt: float, cfg: ArConfig, training: Any = None) -> Predictor:
 
 
 PREDICTORS: dict[str, PredictorSpec] = {
-    'fft_kalman': PredictorSpec(FftKalmanConfig, lambda dt, cfg: FftKalmanPredictor(dt, cfg),
-                                "adaptive FFT + Kalman harmonic predictor (the paper's, Eq. 10-25)", True),
-    'ar': PredictorSpec(ArConfig, lambda dt, cfg: ArPredictor(dt, cfg),
-                        'recursive least-squares AR(p) with forgetting, iterated multi-step', True),
-    'ar_short': PredictorSpec(ArShortConfig, lambda dt, cfg: ArPredictor(dt, cfg, name='ar_short'),
-                              'RLS AR(10 s) on a 10 Hz grid, tuned for the control lead time (the graph default)',
-                              True),
-    'persistence': PredictorSpec(PersistenceConfig, lambda dt, cfg: PersistencePredictor(dt, cfg),
-                                 'no prediction: the newest sample', True),
-    'oracle': PredictorSpec(OracleConfig, _oracle,
-                            'ORACLE, simulation only: the seeded deck model read ahead (upper bound)', True),
-    'ls_ar_ref': PredictorSpec(LsArConfig, _ls_ar,
-                               'reference: batch least-squares AR(30 s) fitted on a training record, frozen', False),
+    'fft_kalman': PredictorSpec(
+        FftKalmanConfig,
+        lambda dt, cfg: FftKalmanPredictor(dt, cfg),
+        "adaptive FFT + Kalman harmonic predictor (the paper's, Eq. 10-25)",
+        True,
+    ),
+    'ar': PredictorSpec(
+        ArConfig,
+        lambda dt, cfg: ArPredictor(dt, cfg),
+        'recursive least-squares AR(p) with forgetting, iterated multi-step',
+        True,
+    ),
+    'ar_short': PredictorSpec(
+        ArShortConfig,
+        lambda dt, cfg: ArPredictor(dt, cfg, name='ar_short'),
+        'RLS AR(10 s) on a 10 Hz grid, tuned for the control lead time (the graph default)',
+        True,
+    ),
+    'persistence': PredictorSpec(
+        PersistenceConfig,
+        lambda dt, cfg: PersistencePredictor(dt, cfg),
+        'no prediction: the newest sample',
+        True,
+    ),
+    'oracle': PredictorSpec(
+        OracleConfig,
+        _oracle,
+        'ORACLE, simulation only: the seeded deck model read ahead (upper bound)',
+        True,
+    ),
+    'ls_ar_ref': PredictorSpec(
+        LsArConfig,
+        _ls_ar,
+        'reference: batch least-squares AR(30 s) fitted on a training record, frozen',
+        False,
+    ),
 }
 
 #: extra keyword arguments a factory takes besides config fields
-_EXTRA = {'oracle': ('model', 'sea', 'ship', 'seed', 'channels', 'platform', 'physics_hz', 'scenario'),
-          'ls_ar_ref': ('training',)}
+_EXTRA = {
+    'oracle': ('model', 'sea', 'ship', 'seed', 'channels', 'platform', 'physics_hz', 'scenario'),
+    'ls_ar_ref': ('training',),
+}
 
 
 def make_predictor(name: str, sample_dt_s: float, config: Any = None, **cfg: Any) -> Predictor:
@@ -188,8 +262,10 @@ def node_parameters(name: str) -> dict[str, Any]:
     if name == 'oracle':
         from wave_sim.sea import SeaConfig
         from wave_sim.ship import ShipConfig
+
         out.update(flatten(SeaConfig(), 'sea.'))
         from wave_sim.wave_platform import WavePlatformLimits
+
         out.update(flatten(ShipConfig(), 'ship.'))
         out.update(flatten(WavePlatformLimits(), 'wave_platform.'))
         out.update(flatten(OracleWorld(), 'world.'))

@@ -1,4 +1,5 @@
 """Leg actuators: exact delay, first-order lag, stroke/speed/acceleration clipping and counts."""
+
 from __future__ import annotations
 
 import math
@@ -20,7 +21,9 @@ def steps(act: LegActuators, n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array([o[0] for o in out]), np.array([o[1] for o in out])
 
 
-@pytest.mark.parametrize('delay,dt,d', [(0.15, 0.01, 15), (0.15, 1 / 240, 36), (0.0, 0.01, 0), (0.05, 0.02, 3)])
+@pytest.mark.parametrize(
+    'delay,dt,d', [(0.15, 0.01, 15), (0.15, 1 / 240, 36), (0.0, 0.01, 0), (0.05, 0.02, 3)]
+)
 def test_delay_is_exact(delay, dt, d):
     # no lag: a step command given before step 1 is unchanged for d steps (t = d dt = delay
     # rounded half up to whole steps) and complete at the end of step d + 1
@@ -45,7 +48,11 @@ def test_first_order_lag_time_constant():
     np.testing.assert_allclose(x[:, 0] - 2.5, ref, atol=1e-12)
     j = round((delay + tau) / dt) - 1
     assert (x[j, 0] - 2.5) / 0.02 == pytest.approx(1 - math.exp(-1.0), rel=1e-9)
-    np.testing.assert_allclose(v[:, 0], np.where(t > delay + 1e-12, 0.02 / tau * np.exp(-(t - delay) / tau), 0.0), atol=1e-12)
+    np.testing.assert_allclose(
+        v[:, 0],
+        np.where(t > delay + 1e-12, 0.02 / tau * np.exp(-(t - delay) / tau), 0.0),
+        atol=1e-12,
+    )
 
 
 def test_ramp_commands_are_followed_between_commands():
@@ -71,7 +78,7 @@ def test_missing_commands_are_held_not_extrapolated():
     for k in range(3):
         act.command(L0 + 0.1 * k * 0.01, np.full(6, 0.1))
         act.step()
-    x, _ = steps(act, 50)                       # the controller went silent
+    x, _ = steps(act, 50)  # the controller went silent
     np.testing.assert_allclose(x[-1], L0 + 0.1 * 3 * 0.01, atol=1e-12)
 
 
@@ -87,7 +94,12 @@ def test_stroke_clipping_is_counted():
 def test_speed_clipping_is_counted():
     # a consistent ramp at twice the speed limit: output speed never exceeds leg_speed_max_mps
     dt, vel = 0.01, 2.0 * GEOM.leg_speed_max_mps
-    act = LegActuators(ActuatorConfig(delay_s=0.0, lag_s=0.0), StewartGeometry(leg_accel_max_mps2=100.0), dt, np.full(6, 1.8))
+    act = LegActuators(
+        ActuatorConfig(delay_s=0.0, lag_s=0.0),
+        StewartGeometry(leg_accel_max_mps2=100.0),
+        dt,
+        np.full(6, 1.8),
+    )
     v = []
     for k in range(60):
         act.command(np.full(6, 1.8) + vel * k * dt, np.full(6, vel))
@@ -107,14 +119,14 @@ def test_accel_clipping_is_counted():
     dv = np.diff(np.vstack([np.zeros(6), v]), axis=0)
     assert np.max(np.abs(dv)) <= GEOM.leg_accel_max_mps2 * dt + 1e-12
     assert act.counts['accel'] > 0 and np.max(np.abs(v)) <= GEOM.leg_speed_max_mps
-    assert x[-1, 0] == pytest.approx(2.6, abs=1e-3)          # still converges to the command
+    assert x[-1, 0] == pytest.approx(2.6, abs=1e-3)  # still converges to the command
 
 
 def test_unsaturated_tracking_has_no_counts_and_reset():
     dt = 1 / 240
     act = LegActuators(ActuatorConfig(), GEOM, dt, L0)
     for k in range(480):
-        t = k * dt   # 0.1 m at 1 rad/s: 0.1 m/s, 0.1 m/s^2
+        t = k * dt  # 0.1 m at 1 rad/s: 0.1 m/s, 0.1 m/s^2
         act.command(L0 + 0.1 * math.sin(t), np.full(6, 0.1 * math.cos(t)))
         act.step()
     assert act.counts == dict.fromkeys(SATURATION_KINDS, 0) and not act.saturated
@@ -126,7 +138,11 @@ def test_unsaturated_tracking_has_no_counts_and_reset():
 def test_invalid_inputs():
     with pytest.raises(ActuatorError) as ei:
         ActuatorConfig(delay_s=3.0)
-    assert isinstance(ei.value, ConfigError) and 'delay_s' in str(ei.value) and '[0.0, 2.0] s' in str(ei.value)
+    assert (
+        isinstance(ei.value, ConfigError)
+        and 'delay_s' in str(ei.value)
+        and '[0.0, 2.0] s' in str(ei.value)
+    )
     with pytest.raises(ActuatorError, match='lag_s'):
         ActuatorConfig(lag_s=-0.1)
     with pytest.raises(ActuatorError, match='outside the stroke'):

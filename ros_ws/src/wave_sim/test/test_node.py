@@ -1,4 +1,5 @@
 """wave_sim_node in-process: the lockstep protocol, the topic contract, and command handling."""
+
 from __future__ import annotations
 
 import time
@@ -31,11 +32,19 @@ class Harness:
         self.sim = WaveSimNode(context=ctx, parameter_overrides=overrides)
         self.probe = rclpy.create_node('probe', context=ctx)
         self.got: dict[str, list[Any]] = defaultdict(list)
-        for topic, kind in ((c.CLOCK, Clock), (c.WAVE_ELEVATION, PointStamped), (c.DECK_POSE_TRUE, PoseStamped),
-                            (c.DECK_POSE_MEASURED, PoseStamped), (c.JOINT_STATES, JointState),
-                            (c.PLATFORM_POSE, PoseStamped), (c.DIAGNOSTICS, DiagnosticArray)):
+        for topic, kind in (
+            (c.CLOCK, Clock),
+            (c.WAVE_ELEVATION, PointStamped),
+            (c.DECK_POSE_TRUE, PoseStamped),
+            (c.DECK_POSE_MEASURED, PoseStamped),
+            (c.JOINT_STATES, JointState),
+            (c.PLATFORM_POSE, PoseStamped),
+            (c.DIAGNOSTICS, DiagnosticArray),
+        ):
             qos = {c.CLOCK: c.CLOCK_QOS, c.DIAGNOSTICS: c.DIAG_QOS}.get(topic, c.DATA_QOS)
-            self.probe.create_subscription(kind, topic, lambda m, t=topic: self.got[t].append(m), qos)
+            self.probe.create_subscription(
+                kind, topic, lambda m, t=topic: self.got[t].append(m), qos
+            )
         self.cmd_pub = self.probe.create_publisher(JointTrajectory, c.LEG_COMMAND, c.DATA_QOS)
         self.answer = answer
         self.probe.create_subscription(PoseStamped, c.DECK_POSE_MEASURED, self._on_meas, c.DATA_QOS)
@@ -43,7 +52,9 @@ class Harness:
         self.ex.add_node(self.sim)
         self.ex.add_node(self.probe)
 
-    def command(self, stamp: Any, lengths: np.ndarray | None = None, names: list[str] | None = None) -> None:
+    def command(
+        self, stamp: Any, lengths: np.ndarray | None = None, names: list[str] | None = None
+    ) -> None:
         msg = JointTrajectory()
         msg.header.stamp = stamp
         msg.joint_names = list(c.LEG_NAMES) if names is None else names
@@ -63,8 +74,12 @@ class Harness:
 
     def settle(self) -> None:
         # wait until the probe's endpoints match the sim's (no message may be lost)
-        self.spin_until(lambda: self.sim.pub_meas.get_subscription_count() >= 1
-                        and self.cmd_pub.get_subscription_count() >= 1)
+        self.spin_until(
+            lambda: (
+                self.sim.pub_meas.get_subscription_count() >= 1
+                and self.cmd_pub.get_subscription_count() >= 1
+            )
+        )
 
     def close(self) -> None:
         self.ex.shutdown()
@@ -82,8 +97,13 @@ def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
         h.spin_until(lambda: len(h.got[c.PLATFORM_POSE]) >= 51)
         clocks = [stamp_to_ns(m.clock) for m in h.got[c.CLOCK]]
         assert clocks == [k * DT_NS for k in range(51)], '/clock advances by exactly one tick'
-        frames = {c.WAVE_ELEVATION: 'world', c.DECK_POSE_TRUE: 'world', c.DECK_POSE_MEASURED: 'world',
-                  c.PLATFORM_POSE: 'world', c.JOINT_STATES: 'deck'}
+        frames = {
+            c.WAVE_ELEVATION: 'world',
+            c.DECK_POSE_TRUE: 'world',
+            c.DECK_POSE_MEASURED: 'world',
+            c.PLATFORM_POSE: 'world',
+            c.JOINT_STATES: 'deck',
+        }
         for topic, frame in frames.items():
             msgs = h.got[topic]
             assert [stamp_to_ns(m.header.stamp) for m in msgs] == clocks, topic
@@ -94,11 +114,19 @@ def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
         # the pad stands at its neutral height above the deck, level (world z = 0 is the calm deck)
         pad = h.got[c.PLATFORM_POSE][0].pose
         deck = h.got[c.DECK_POSE_TRUE][0].pose
-        assert pad.position.z - deck.position.z == pytest.approx(h.sim.geometry.neutral_height_m, abs=0.05)
+        assert pad.position.z - deck.position.z == pytest.approx(
+            h.sim.geometry.neutral_height_m, abs=0.05
+        )
         assert h.sim.stats()['deadline_misses'] == 0
+
         def final() -> list[Any]:
-            return [s for m in h.got[c.DIAGNOSTICS] for s in m.status
-                    if s.name.endswith('wave_sim') and s.message == 'finished']
+            return [
+                s
+                for m in h.got[c.DIAGNOSTICS]
+                for s in m.status
+                if s.name.endswith('wave_sim') and s.message == 'finished'
+            ]
+
         h.spin_until(lambda: len(final()) == 1)
         values = {kv.key: kv.value for kv in final()[0].values}
         assert values['ticks'] == '51' and values['deadline_misses'] == '0'
@@ -107,8 +135,11 @@ def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
 
 
 def test_lockstep_waits_for_the_tick_command_and_holds_on_a_miss(ros_context: Any) -> None:
-    h = Harness(ros_context, {'sim.duration_s': 10.0, 'sim.deadline_timeout_s': 0.3,
-                              'sim.first_tick_timeout_s': 2.0}, answer=False)
+    h = Harness(
+        ros_context,
+        {'sim.duration_s': 10.0, 'sim.deadline_timeout_s': 0.3, 'sim.first_tick_timeout_s': 2.0},
+        answer=False,
+    )
     try:
         h.settle()
         h.sim.start()
@@ -132,23 +163,34 @@ def test_lockstep_waits_for_the_tick_command_and_holds_on_a_miss(ros_context: An
         stamp = h.got[c.DECK_POSE_MEASURED][-1].header.stamp
         h.command(stamp, names=['a', 'b'])
         h.command(stamp, lengths=np.full(6, np.nan))
-        h.spin_until(lambda: h.sim.rejections.counts['malformed'] == 1
-                     and h.sim.rejections.counts['invalid_values'] == 1)
+        h.spin_until(
+            lambda: (
+                h.sim.rejections.counts['malformed'] == 1
+                and h.sim.rejections.counts['invalid_values'] == 1
+            )
+        )
         assert np.all(np.isfinite(h.sim.last_cmd[0]))
     finally:
         h.close()
 
 
 def test_step_scenario_moves_the_wave_platform(ros_context: Any) -> None:
-    h = Harness(ros_context, {'sim.duration_s': 3.0, 'sim.scenario': 'step', 'sim.step_height_m': 0.3,
-                              'sim.step_time_s': 0.5})
+    h = Harness(
+        ros_context,
+        {
+            'sim.duration_s': 3.0,
+            'sim.scenario': 'step',
+            'sim.step_height_m': 0.3,
+            'sim.step_time_s': 0.5,
+        },
+    )
     try:
         h.settle()
         h.sim.start()
         h.spin_until(lambda: h.sim.finished)
         h.spin_until(lambda: len(h.got[c.DECK_POSE_TRUE]) >= 151)
         z = np.array([m.pose.position.z for m in h.got[c.DECK_POSE_TRUE]])
-        assert abs(z[:25]).max() < 1e-3                     # flat before the step
+        assert abs(z[:25]).max() < 1e-3  # flat before the step
         # rate-limited to the platform's 0.5 m/s: 0.3 m takes 0.6 s, so the deck is up by t = 1.5 s
         assert z[75:].min() == pytest.approx(0.3, abs=5e-3)
         assert np.diff(z).max() / 0.02 <= 0.5 + 1e-3
@@ -156,13 +198,18 @@ def test_step_scenario_moves_the_wave_platform(ros_context: Any) -> None:
         h.close()
 
 
-QUIET_SENSOR = {'sensor.noise_heave_m': 0.0, 'sensor.noise_angle_deg': 0.0, 'sensor.interference_amp_heave_m': 0.0,
-                'sensor.interference_amp_angle_deg': 0.0}
+QUIET_SENSOR = {
+    'sensor.noise_heave_m': 0.0,
+    'sensor.noise_angle_deg': 0.0,
+    'sensor.interference_amp_heave_m': 0.0,
+    'sensor.interference_amp_angle_deg': 0.0,
+}
 
 
 @pytest.mark.parametrize('delay', [0.01, 0.0312])
-def test_the_measurement_is_the_true_deck_delayed_by_exactly_the_configured_delay(ros_context: Any,
-                                                                                  delay: float) -> None:
+def test_the_measurement_is_the_true_deck_delayed_by_exactly_the_configured_delay(
+    ros_context: Any, delay: float
+) -> None:
     # Every physics step's true deck is logged beside the sim (one extra read per step, which does not
     # touch the dynamics); the reading at t_k must be that deck at t_k - delay, linear between the
     # two physics samples around it: d/h = q + r, y_k = (1 - r) x[N - q] + r x[N - q - 1].
@@ -184,14 +231,17 @@ def test_the_measurement_is_the_true_deck_delayed_by_exactly_the_configured_dela
     finally:
         h.close()
     from wavecomp_common.pose import hrp_of, pose_to_vector
-    deck = np.array(log)                                   # x[n] at t = n h, h = 4 ms
+
+    deck = np.array(log)  # x[n] at t = n h, h = 4 ms
     meas = np.array([hrp_of(pose_to_vector(m.pose)) for m in h.got[c.DECK_POSE_MEASURED]])
     q, r = divmod(round(delay / 0.004, 9), 1.0)
     q = int(q)
     n = 5 * np.arange(51) - q
     want = (1 - r) * deck[np.maximum(n, 0)] + r * deck[np.maximum(n - 1, 0)]
     np.testing.assert_allclose(meas, want, rtol=0, atol=1e-12)
-    assert 0 < r < 1 and np.abs(meas[10:] - deck[5 * np.arange(10, 51)]).max() > 1e-5   # not the undelayed deck
+    assert (
+        0 < r < 1 and np.abs(meas[10:] - deck[5 * np.arange(10, 51)]).max() > 1e-5
+    )  # not the undelayed deck
 
 
 def test_domains_are_isolated() -> None:
@@ -199,6 +249,7 @@ def test_domains_are_isolated() -> None:
     from rclpy.context import Context
 
     from wavecomp_common.domain import lease_domain
+
     with lease_domain() as a, lease_domain() as b:
         ctxs = []
         try:

@@ -1,4 +1,5 @@
 """Sea presets, config validation, wave synthesis statistics and measured records."""
+
 from __future__ import annotations
 
 import math
@@ -9,14 +10,24 @@ import pytest
 from scipy.integrate import quad
 
 from wave_sim import spectra as sp
-from wave_sim.sea import (PRESETS, MeasuredRecord, SeaConfig, SeaError, WaveField, load_record,
-                          resample, resolved_hs_tp, spreading_function)
+from wave_sim.sea import (
+    PRESETS,
+    MeasuredRecord,
+    SeaConfig,
+    SeaError,
+    WaveField,
+    load_record,
+    resample,
+    resolved_hs_tp,
+    spreading_function,
+)
 from wavecomp_common.config import ConfigError, from_mapping
 
 BUOY = Path('/work/shared/data/datawell_dwr_2005/heave.csv')
 
 
 # ------------------------------------------------------------------ presets and config
+
 
 def test_presets_cover_beaufort_and_wmo_codes():
     assert [f'beaufort_{i}' for i in range(9)] + [f'wmo_{i}' for i in range(7)] == list(PRESETS)
@@ -35,19 +46,24 @@ def test_resolved_hs_tp():
     assert resolved_hs_tp(SeaConfig(hs_m=2.0)) == (2.0, pytest.approx(sp.ittc_single_tp(2.0)))
     assert resolved_hs_tp(SeaConfig(spectrum='jonswap', preset='wmo_4')) == (1.875, 6.85)
     assert resolved_hs_tp(SeaConfig(spectrum='jonswap', tp_s=9.0)) == (1.0, 9.0)
-    assert resolved_hs_tp(SeaConfig(preset='custom', spectrum='pierson_moskowitz', hs_m=0.7, tp_s=4.0)) == (0.7, 4.0)
+    assert resolved_hs_tp(
+        SeaConfig(preset='custom', spectrum='pierson_moskowitz', hs_m=0.7, tp_s=4.0)
+    ) == (0.7, 4.0)
 
 
-@pytest.mark.parametrize('kwargs,words', [
-    ({'preset': 'beaufort_9'}, ['preset', "'beaufort_9'", 'beaufort_8']),
-    ({'hs_m': 25.0}, ['hs_m', '25.0', '[0.0, 20.0] m']),
-    ({'n_components': 8}, ['n_components', '8', '[16, 8192]']),
-    ({'gamma': 0.5}, ['gamma', '0.5', '[1.0, 7.0]']),
-    ({'tp_s': 6.0}, ['tp_s', '6.0', 'ittc_single']),
-    ({'preset': 'custom'}, ['hs_m', 'custom']),
-    ({'preset': 'custom', 'hs_m': 1.0, 'spectrum': 'jonswap'}, ['tp_s', 'custom']),
-    ({'omega_min_rad_s': 2.0, 'omega_max_rad_s': 1.0}, ['omega_min_rad_s', 'omega_max_rad_s']),
-])
+@pytest.mark.parametrize(
+    'kwargs,words',
+    [
+        ({'preset': 'beaufort_9'}, ['preset', "'beaufort_9'", 'beaufort_8']),
+        ({'hs_m': 25.0}, ['hs_m', '25.0', '[0.0, 20.0] m']),
+        ({'n_components': 8}, ['n_components', '8', '[16, 8192]']),
+        ({'gamma': 0.5}, ['gamma', '0.5', '[1.0, 7.0]']),
+        ({'tp_s': 6.0}, ['tp_s', '6.0', 'ittc_single']),
+        ({'preset': 'custom'}, ['hs_m', 'custom']),
+        ({'preset': 'custom', 'hs_m': 1.0, 'spectrum': 'jonswap'}, ['tp_s', 'custom']),
+        ({'omega_min_rad_s': 2.0, 'omega_max_rad_s': 1.0}, ['omega_min_rad_s', 'omega_max_rad_s']),
+    ],
+)
 def test_invalid_config_names_field_value_range(kwargs, words):
     with pytest.raises(SeaError) as ei:
         SeaConfig(**kwargs)
@@ -64,6 +80,7 @@ def test_config_from_mapping():
 
 
 # ------------------------------------------------------------------ synthesis
+
 
 def test_equal_energy_strata_and_band_match_closed_form_cdf():
     # Eq. 26 has the closed-form cumulative energy F(w) = exp(-B/w^4) (B = 3.11/Hs^2).
@@ -82,9 +99,15 @@ def test_equal_energy_strata_and_band_match_closed_form_cdf():
     np.testing.assert_allclose(f.wavenumbers, f.omegas**2 / sp.G)
 
 
-@pytest.mark.parametrize('cfg', [SeaConfig(), SeaConfig(spectrum='jonswap', preset='wmo_4'),
-                                 SeaConfig(spectrum='pierson_moskowitz', preset='beaufort_6', spreading_s=10.0)],
-                         ids=['ittc_single', 'jonswap', 'pm_spread'])
+@pytest.mark.parametrize(
+    'cfg',
+    [
+        SeaConfig(),
+        SeaConfig(spectrum='jonswap', preset='wmo_4'),
+        SeaConfig(spectrum='pierson_moskowitz', preset='beaufort_6', spreading_s=10.0),
+    ],
+    ids=['ittc_single', 'jonswap', 'pm_spread'],
+)
 def test_three_hour_record_hs_within_3_percent(cfg):
     # Acceptance: 4*std of a seeded 3-hour time series within 3% of the target Hs. With equal
     # amplitudes and incommensurate frequencies the sample variance converges to sum(a^2)/2 as
@@ -141,23 +164,33 @@ def test_elevation_shapes_and_slopes_are_the_gradient():
     x, y, h = 3.0, -2.0, 1e-4
     sx, sy = f.slopes(t, x, y)
     # central differences, error O(h^2 k^3 a) ~ 1e-9; tolerance 1e-7
-    np.testing.assert_allclose(sx, (f.elevation(t, x + h, y) - f.elevation(t, x - h, y)) / (2 * h), atol=1e-7)
-    np.testing.assert_allclose(sy, (f.elevation(t, x, y + h) - f.elevation(t, x, y - h)) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(
+        sx, (f.elevation(t, x + h, y) - f.elevation(t, x - h, y)) / (2 * h), atol=1e-7
+    )
+    np.testing.assert_allclose(
+        sy, (f.elevation(t, x, y + h) - f.elevation(t, x, y - h)) / (2 * h), atol=1e-7
+    )
     # a wave travelling toward +x: eta(t, x) = eta(t - x/c) for one component, c = g/w
     one = WaveField([0.5], [1.2], [0.3])
     c = sp.G / 1.2
-    assert one.elevation(10.0, 7.0) == pytest.approx(float(one.elevation(10.0 - 7.0 / c)), abs=1e-12)
+    assert one.elevation(10.0, 7.0) == pytest.approx(
+        float(one.elevation(10.0 - 7.0 / c)), abs=1e-12
+    )
 
 
 def test_spreading_directions_follow_cos_2s():
     # For D ∝ cos^2s(dθ/2) the mean of cos(dθ) is s/(s+1) (closed form). n = 4096 draws: the
     # standard error of the sample mean is < 0.01; tolerance 0.02.
     s, theta0 = 4.0, math.radians(30.0)
-    f = WaveField.from_config(SeaConfig(spreading_s=s, direction_deg=30.0, n_components=4096), seed=9)
+    f = WaveField.from_config(
+        SeaConfig(spreading_s=s, direction_deg=30.0, n_components=4096), seed=9
+    )
     d = f.directions - theta0
     assert np.mean(np.cos(d)) == pytest.approx(s / (s + 1), abs=0.02)
     assert abs(np.mean(np.sin(d))) < 0.02
-    assert quad(lambda th: float(spreading_function(th, s)), -math.pi, math.pi)[0] == pytest.approx(1.0, rel=1e-9)
+    assert quad(lambda th: float(spreading_function(th, s)), -math.pi, math.pi)[0] == pytest.approx(
+        1.0, rel=1e-9
+    )
     long_crested = WaveField.from_config(SeaConfig(direction_deg=30.0), seed=9)
     assert np.all(long_crested.directions == theta0)
 
@@ -180,13 +213,14 @@ def test_user_band_is_honoured():
     f = WaveField.from_config(SeaConfig(omega_min_rad_s=0.9, omega_max_rad_s=3.0), seed=1)
     assert f.band == (pytest.approx(0.9, rel=1e-6), pytest.approx(3.0, rel=1e-6))
     assert f.omegas.min() >= 0.9 and f.omegas.max() <= 3.0
-    m0_band = math.exp(-3.11 / 3.0**4) - math.exp(-3.11 / 0.9**4)   # F(hi) - F(lo), times A/(4B)
+    m0_band = math.exp(-3.11 / 3.0**4) - math.exp(-3.11 / 0.9**4)  # F(hi) - F(lo), times A/(4B)
     assert np.sum(f.amplitudes**2) / 2 == pytest.approx(m0_band * 0.78 / (4 * 3.11), rel=1e-3)
     with pytest.raises(SeaError, match='holds no wave energy'):
         WaveField.from_config(SeaConfig(omega_min_rad_s=0.01, omega_max_rad_s=0.02), seed=1)
 
 
 # ------------------------------------------------------------------ measured records
+
 
 @pytest.fixture(scope='module')
 def buoy() -> MeasuredRecord:
@@ -204,7 +238,7 @@ def test_buoy_record_loads_with_count_rate_and_boundaries(buoy):
     irregular = d > 0.79
     assert irregular.any() and d.max() == pytest.approx(3 / 1.28, abs=1e-3)
     starts = buoy.t_s[1:][irregular] / 1800.0
-    np.testing.assert_allclose(starts, np.round(starts), atol=1e-9)   # each one starts a new file
+    np.testing.assert_allclose(starts, np.round(starts), atol=1e-9)  # each one starts a new file
 
 
 def test_resampling_preserves_samples_and_std(buoy):
@@ -216,14 +250,18 @@ def test_resampling_preserves_samples_and_std(buoy):
     raw = buoy.heave_m[buoy.t_s <= 7200.0]
     assert r.heave_m.std() == pytest.approx(raw.std(), rel=5e-3)
     on_samples = resample(MeasuredRecord(buoy.t_s[:400], buoy.heave_m[:400], None, None), 1.28)
-    np.testing.assert_allclose(on_samples.heave_m[:200], buoy.heave_m[:200], atol=2e-3)  # t_s rounded to 0.1 ms
+    np.testing.assert_allclose(
+        on_samples.heave_m[:200], buoy.heave_m[:200], atol=2e-3
+    )  # t_s rounded to 0.1 ms
     with pytest.raises(SeaError, match='outside the record'):
         resample(buoy, 1.0, 86000.0, 1000.0)
 
 
 def test_small_record_with_angles(tmp_path):
     p = tmp_path / 'rec.csv'
-    p.write_text('t_s,heave_m,roll_deg,pitch_deg\n0,0.1,1.0,-2.0\n0.5,0.2,2.0,0.0\n1.0,0.0,0.0,1.0\n1.5,-0.1,-1.0,3.0\n')
+    p.write_text(
+        't_s,heave_m,roll_deg,pitch_deg\n0,0.1,1.0,-2.0\n0.5,0.2,2.0,0.0\n1.0,0.0,0.0,1.0\n1.5,-0.1,-1.0,3.0\n'
+    )
     r = load_record(p)
     np.testing.assert_allclose(r.roll_rad, np.radians([1.0, 2.0, 0.0, -1.0]))
     np.testing.assert_allclose(r.pitch_rad, np.radians([-2.0, 0.0, 1.0, 3.0]))
@@ -232,12 +270,15 @@ def test_small_record_with_angles(tmp_path):
     assert load_record(q, column='heave_x').heave_m.tolist() == [0.5, 0.6, 0.7, 0.8]
 
 
-@pytest.mark.parametrize('text,words', [
-    ('t_s,z\n0,1\n1,2\n2,3\n3,4\n', ["'heave_m'"]),
-    ('t_s,heave_m\n0,1\n1,2\n1,3\n3,4\n', ['strictly increasing', 'line 4']),
-    ('t_s,heave_m\n0,1\n1,2\n', ['at least 4']),
-    ('t_s,heave_m\n0,1\n1,x\n2,3\n3,4\n', ['unparsable']),
-])
+@pytest.mark.parametrize(
+    'text,words',
+    [
+        ('t_s,z\n0,1\n1,2\n2,3\n3,4\n', ["'heave_m'"]),
+        ('t_s,heave_m\n0,1\n1,2\n1,3\n3,4\n', ['strictly increasing', 'line 4']),
+        ('t_s,heave_m\n0,1\n1,2\n', ['at least 4']),
+        ('t_s,heave_m\n0,1\n1,x\n2,3\n3,4\n', ['unparsable']),
+    ],
+)
 def test_bad_records_raise(tmp_path, text, words):
     p = tmp_path / 'bad.csv'
     p.write_text(text)

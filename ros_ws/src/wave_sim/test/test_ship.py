@@ -1,4 +1,5 @@
 """Deck motion: direct mode = the surface at the moving point, vessel mode = closed-form RAOs."""
+
 from __future__ import annotations
 
 import math
@@ -26,7 +27,9 @@ def fit_harmonic(t: np.ndarray, x: np.ndarray, w: float) -> tuple[float, float]:
 def rao_closed_form(w_e: float, period: float, zeta: float) -> tuple[float, float]:
     """Textbook steady-state gain and phase of x'' + 2ζωn x' + ωn² x = ωn² u."""
     r = w_e / (2 * math.pi / period)
-    return 1.0 / math.sqrt((1 - r**2) ** 2 + (2 * zeta * r) ** 2), -math.atan2(2 * zeta * r, 1 - r**2)
+    return 1.0 / math.sqrt((1 - r**2) ** 2 + (2 * zeta * r) ** 2), -math.atan2(
+        2 * zeta * r, 1 - r**2
+    )
 
 
 def plane_fit(kx: float, ky: float, length: float, beam: float) -> tuple[complex, complex, complex]:
@@ -46,12 +49,16 @@ def wrap(a: float) -> float:
 
 # ------------------------------------------------------------------ config
 
-@pytest.mark.parametrize('kwargs,words', [
-    ({'mode': 'raft'}, ['mode', "'raft'", 'vessel']),
-    ({'speed_kn': 50.0}, ['speed_kn', '50.0', '[0.0, 40.0] kn']),
-    ({'roll_damping': 0.0}, ['roll_damping', '0.0', '[0.01, 2.0]']),
-    ({'length_m': 0.5}, ['length_m', '0.5', '[1.0, 400.0] m']),
-])
+
+@pytest.mark.parametrize(
+    'kwargs,words',
+    [
+        ({'mode': 'raft'}, ['mode', "'raft'", 'vessel']),
+        ({'speed_kn': 50.0}, ['speed_kn', '50.0', '[0.0, 40.0] kn']),
+        ({'roll_damping': 0.0}, ['roll_damping', '0.0', '[0.01, 2.0]']),
+        ({'length_m': 0.5}, ['length_m', '0.5', '[1.0, 400.0] m']),
+    ],
+)
 def test_invalid_ship_config(kwargs, words):
     with pytest.raises(ShipError) as ei:
         ShipConfig(**kwargs)
@@ -66,14 +73,19 @@ def test_rao_function_closed_form():
         h = complex(second_order_rao(w, 3.0, 0.2))
         assert abs(h) == pytest.approx(g, rel=1e-12) and np.angle(h) == pytest.approx(ph, abs=1e-12)
     assert abs(complex(second_order_rao(2 * math.pi / 3.0, 3.0, 0.2))) == pytest.approx(1 / 0.4)
-    assert complex(second_order_rao(-1.3, 3.0, 0.2)) == pytest.approx(complex(second_order_rao(1.3, 3.0, 0.2)).conjugate())
+    assert complex(second_order_rao(-1.3, 3.0, 0.2)) == pytest.approx(
+        complex(second_order_rao(1.3, 3.0, 0.2)).conjugate()
+    )
 
 
 # ------------------------------------------------------------------ vessel mode, one component
 
-@pytest.mark.parametrize('heading,speed,omega', [(120.0, 8.0, 1.0), (180.0, 8.0, 1.4), (90.0, 0.0, 0.9),
-                                                 (20.0, 20.0, 1.6)],
-                         ids=['bow_quartering', 'head', 'beam', 'following_negative_we'])
+
+@pytest.mark.parametrize(
+    'heading,speed,omega',
+    [(120.0, 8.0, 1.0), (180.0, 8.0, 1.4), (90.0, 0.0, 0.9), (20.0, 20.0, 1.6)],
+    ids=['bow_quartering', 'head', 'beam', 'following_negative_we'],
+)
 def test_single_component_vessel_response_is_closed_form_rao(heading, speed, omega):
     # Acceptance: a sinusoidal sea gives RAO amplitude and phase within 1% (here: amplitude
     # within 1% relative, phase within 0.01 rad). The reference is built from the textbook
@@ -87,9 +99,12 @@ def test_single_component_vessel_response_is_closed_form_rao(heading, speed, ome
     kx, ky = k * math.cos(mu), -k * math.sin(mu)
     assert model.encounter_omegas[0] == pytest.approx(w_e, rel=1e-12)
     c0, sx, sy = plane_fit(kx, ky, ship.length_m, ship.beam_m)
-    excitation = {0: a * c0, 1: a * sy, 2: -a * sx}              # heave, roll (= +slope y), pitch (= -slope x)
-    dyn = {0: (ship.heave_period_s, ship.heave_damping), 1: (ship.roll_period_s, ship.roll_damping),
-           2: (ship.pitch_period_s, ship.pitch_damping)}
+    excitation = {0: a * c0, 1: a * sy, 2: -a * sx}  # heave, roll (= +slope y), pitch (= -slope x)
+    dyn = {
+        0: (ship.heave_period_s, ship.heave_damping),
+        1: (ship.roll_period_s, ship.roll_damping),
+        2: (ship.pitch_period_s, ship.pitch_damping),
+    }
     t = np.linspace(0.0, 120.0, 2401)
     x = model.motion(t)
     for dof in range(3):
@@ -100,7 +115,9 @@ def test_single_component_vessel_response_is_closed_form_rao(heading, speed, ome
             continue
         amp, psi = fit_harmonic(t, x[:, dof], w_e)
         assert amp == pytest.approx(amp_ref, rel=0.01), dof
-        assert wrap(psi - (phi + np.angle(excitation[dof]) + lag)) == pytest.approx(0.0, abs=0.01), dof
+        assert wrap(psi - (phi + np.angle(excitation[dof]) + lag)) == pytest.approx(
+            0.0, abs=0.01
+        ), dof
     # the motion repeats exactly with the encounter period
     period = 2 * math.pi / abs(w_e)
     np.testing.assert_allclose(model.motion(t + period), x, atol=1e-9)
@@ -116,7 +133,7 @@ def test_single_component_heave_matches_ode_integration():
     model = DeckMotionModel(SeaConfig(), ship, 0, WaveField([a], [omega], [phi]))
     k = omega**2 / G
     w_e = omega + k * ship.speed_mps
-    c0 = math.sin(k * ship.length_m / 2) / (k * ship.length_m / 2)   # sinc(kL/2) in head seas
+    c0 = math.sin(k * ship.length_m / 2) / (k * ship.length_m / 2)  # sinc(kL/2) in head seas
     wn, z = 2 * math.pi / ship.heave_period_s, ship.heave_damping
 
     def rhs(t, y):
@@ -135,12 +152,13 @@ def test_hull_averaging_off_gives_point_excitation():
     model = DeckMotionModel(SeaConfig(), ship, 0, WaveField([0.5], [1.0], [0.0]))
     gain, _ = rao_closed_form(1.0, ship.heave_period_s, ship.heave_damping)
     assert abs(model.component_response()[0, 0]) == pytest.approx(0.5 * gain, rel=1e-12)
-    k = 1.0 / G   # pitch excitation = point slope k a in head seas
+    k = 1.0 / G  # pitch excitation = point slope k a in head seas
     gain_p, _ = rao_closed_form(1.0, ship.pitch_period_s, ship.pitch_damping)
     assert abs(model.component_response()[0, 2]) == pytest.approx(k * 0.5 * gain_p, rel=1e-12)
 
 
 # ------------------------------------------------------------------ direct mode
+
 
 def test_direct_mode_heave_is_surface_at_reference_point_and_deck_is_tangent():
     sea = SeaConfig(spreading_s=6.0, direction_deg=25.0, n_components=128)
@@ -161,7 +179,7 @@ def test_direct_mode_heave_is_surface_at_reference_point_and_deck_is_tangent():
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     rot = Rotation.from_euler('xyz', np.column_stack([m[:, 1], m[:, 2], np.full_like(t, psi)]))
     np.testing.assert_allclose(rot.apply([0.0, 0.0, 1.0]), normal, atol=1e-10)
-    assert np.std(m[:, 1]) > 0.01 and np.std(m[:, 2]) > 0.01   # both angles excited
+    assert np.std(m[:, 1]) > 0.01 and np.std(m[:, 2]) > 0.01  # both angles excited
 
 
 def test_direct_footprint_averages_the_slopes_only():
@@ -176,7 +194,9 @@ def test_direct_footprint_averages_the_slopes_only():
 
 @pytest.mark.parametrize('mode', ['vessel', 'direct'])
 def test_velocity_is_the_derivative_and_shapes(mode):
-    model = DeckMotionModel(SeaConfig(n_components=64, spreading_s=3.0), ShipConfig(mode=mode), seed=2)
+    model = DeckMotionModel(
+        SeaConfig(n_components=64, spreading_s=3.0), ShipConfig(mode=mode), seed=2
+    )
     t = np.linspace(0.0, 100.0, 301)
     h = 1e-5
     fd = (model.motion(t + h) - model.motion(t - h)) / (2 * h)
@@ -221,28 +241,41 @@ def test_dominant_frequency_of_a_fixed_point_is_the_spectral_peak():
 
 # ------------------------------------------------------------------ measured record
 
+
 def test_record_mode_with_angles(tmp_path):
     p = tmp_path / 'deck.csv'
     t = np.arange(0.0, 60.0, 0.5)
     heave, roll, pitch = 0.3 * np.sin(0.8 * t), 2.0 * np.cos(0.5 * t), -1.0 * np.sin(0.6 * t)
-    np.savetxt(p, np.column_stack([t, heave, roll, pitch]), delimiter=',',
-               header='t_s,heave_m,roll_deg,pitch_deg', comments='')
+    np.savetxt(
+        p,
+        np.column_stack([t, heave, roll, pitch]),
+        delimiter=',',
+        header='t_s,heave_m,roll_deg,pitch_deg',
+        comments='',
+    )
     sea = SeaConfig(record_csv=str(p), record_start_s=10.0)
-    model = DeckMotionModel(sea, ShipConfig(mode='vessel'), seed=0)   # RAOs not applied to records
+    model = DeckMotionModel(sea, ShipConfig(mode='vessel'), seed=0)  # RAOs not applied to records
     m = model.motion(t[20:100] - 10.0)
-    np.testing.assert_allclose(m[:, 0], heave[20:100], atol=1e-12)   # the spline passes the samples
+    np.testing.assert_allclose(m[:, 0], heave[20:100], atol=1e-12)  # the spline passes the samples
     np.testing.assert_allclose(m[:, 1], np.radians(roll[20:100]), atol=1e-12)
     np.testing.assert_allclose(m[:, 2], np.radians(pitch[20:100]), atol=1e-12)
     assert model.elevation(0.0) == pytest.approx(heave[20])
     # spline derivative vs the analytic derivative of the sampled sine (dt = 0.5 s, w = 0.8 rad/s:
     # cubic spline derivative error ~ (w dt)^3 w A / 24 ~ 1e-3 m/s)
-    np.testing.assert_allclose(model.velocity(np.linspace(5.0, 40.0, 50))[:, 0],
-                               0.24 * np.cos(0.8 * (np.linspace(5.0, 40.0, 50) + 10.0)), atol=2e-3)
+    np.testing.assert_allclose(
+        model.velocity(np.linspace(5.0, 40.0, 50))[:, 0],
+        0.24 * np.cos(0.8 * (np.linspace(5.0, 40.0, 50) + 10.0)),
+        atol=2e-3,
+    )
     assert model.duration_s == pytest.approx(49.5)
     # past either end the end value is held with zero rate, and covers() says so
     assert model.covers([0.0, 49.5]) and not model.covers(55.0) and not model.covers(-10.5)
-    np.testing.assert_allclose(model.motion(55.0), [heave[-1], np.radians(roll[-1]), np.radians(pitch[-1])], atol=1e-12)
-    np.testing.assert_allclose(model.motion(-10.5), [heave[0], np.radians(roll[0]), np.radians(pitch[0])], atol=1e-12)
+    np.testing.assert_allclose(
+        model.motion(55.0), [heave[-1], np.radians(roll[-1]), np.radians(pitch[-1])], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        model.motion(-10.5), [heave[0], np.radians(roll[0]), np.radians(pitch[0])], atol=1e-12
+    )
     np.testing.assert_array_equal(model.velocity(np.array([55.0, -10.5])), 0.0)
     with pytest.raises(SeaError, match='record_start_s'):
         DeckMotionModel(SeaConfig(record_csv=str(p), record_start_s=100.0), ShipConfig(), 0)
@@ -254,8 +287,8 @@ def test_record_mode_with_the_buoy_file():
     model = DeckMotionModel(SeaConfig(record_csv=BUOY, record_start_s=1800.0), ShipConfig(), seed=0)
     rec = model.record
     i = int(np.searchsorted(rec.t_s, 1800.0))
-    m = model.motion(rec.t_s[i:i + 100] - 1800.0)
-    np.testing.assert_allclose(m[:, 0], rec.heave_m[i:i + 100], atol=1e-9)
-    assert np.all(m[:, 1:] == 0.0)                      # no roll/pitch columns -> 0
+    m = model.motion(rec.t_s[i : i + 100] - 1800.0)
+    np.testing.assert_allclose(m[:, 0], rec.heave_m[i : i + 100], atol=1e-9)
+    assert np.all(m[:, 1:] == 0.0)  # no roll/pitch columns -> 0
     # README: Welch peak period 12.0 s, half-hourly Tp 10.0-13.3 s
     assert 1 / 14.0 < model.dominant_frequency_hz < 1 / 9.0

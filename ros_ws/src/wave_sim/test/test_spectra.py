@@ -1,4 +1,5 @@
 """Spectra against closed forms: Eq. 26 in its ITTC form, PM-shape identities, Hs = 4√m0, JONSWAP A_γ."""
+
 from __future__ import annotations
 
 import math
@@ -47,23 +48,27 @@ def test_m0_is_hs2_over_16_only_for_b_equal_4a_so_3_11_is_0_32_percent_high(hs):
     m0 = _quad_m0(lambda w: sp.ittc_single(w, hs))
     assert sp.ITTC1_B == 3.11
     assert m0 / (hs**2 / 16) == pytest.approx(4 * 0.78 / 3.11, rel=1e-9)
-    assert 100 * (m0 / (hs**2 / 16) - 1) == pytest.approx(0.32, abs=0.005)     # docs/sea_and_ship.md
+    assert 100 * (m0 / (hs**2 / 16) - 1) == pytest.approx(0.32, abs=0.005)  # docs/sea_and_ship.md
 
 
 @pytest.mark.parametrize('hs', [0.5, 1.0, 3.0])
 def test_ittc_single_is_pm_and_ittc_two_with_matching_parameters(hs):
     # All three are A/w^5 exp(-B/w^4). Matching B = 3.11/Hs^2 makes the shapes identical, so the
     # ratio is the constant ratio of the A's (closed form), to 1e-9 on the grid.
-    tp = sp.ittc_single_tp(hs)                              # PM: B = 5/4 wp^4 = 3.11/Hs^2
+    tp = sp.ittc_single_tp(hs)  # PM: B = 5/4 wp^4 = 3.11/Hs^2
     grid = around_peak(2 * math.pi / tp)
     assert (2 * math.pi / tp) ** 4 == pytest.approx(0.8 * 3.11 / hs**2, rel=1e-12)
-    a_pm = 5.0 / 16.0 * hs**2 * (2 * math.pi / tp) ** 4    # = 3.11/4 = 0.7775
-    np.testing.assert_allclose(sp.ittc_single(grid, hs) / sp.pierson_moskowitz(grid, hs, tp),
-                               0.78 / a_pm, rtol=1e-9)
+    a_pm = 5.0 / 16.0 * hs**2 * (2 * math.pi / tp) ** 4  # = 3.11/4 = 0.7775
+    np.testing.assert_allclose(
+        sp.ittc_single(grid, hs) / sp.pierson_moskowitz(grid, hs, tp), 0.78 / a_pm, rtol=1e-9
+    )
     assert 0.78 / a_pm == pytest.approx(0.78 / 0.7775, rel=1e-12)
-    t1 = (691.0 * hs**2 / 3.11) ** 0.25                     # ITTC-2: B = 691/T1^4 = 3.11/Hs^2
-    np.testing.assert_allclose(sp.ittc_single(grid, hs) / sp.ittc_two(grid, hs, t1),
-                               0.78 / (173.0 * 3.11 / 691.0), rtol=1e-9)
+    t1 = (691.0 * hs**2 / 3.11) ** 0.25  # ITTC-2: B = 691/T1^4 = 3.11/Hs^2
+    np.testing.assert_allclose(
+        sp.ittc_single(grid, hs) / sp.ittc_two(grid, hs, t1),
+        0.78 / (173.0 * 3.11 / 691.0),
+        rtol=1e-9,
+    )
 
 
 def test_ittc_two_and_pm_share_the_peak():
@@ -75,9 +80,16 @@ def test_ittc_two_and_pm_share_the_peak():
     assert tp / sp.ittc_two_t1(tp) == pytest.approx(1.296, abs=1e-3)
 
 
-@pytest.mark.parametrize('name,hs,tp', [('ittc_single', 1.0, 0.0), ('ittc_single', 3.0, 0.0),
-                                        ('ittc_two', 1.0, 5.0), ('pierson_moskowitz', 2.0, 8.0),
-                                        ('jonswap', 2.0, 8.0)])
+@pytest.mark.parametrize(
+    'name,hs,tp',
+    [
+        ('ittc_single', 1.0, 0.0),
+        ('ittc_single', 3.0, 0.0),
+        ('ittc_two', 1.0, 5.0),
+        ('pierson_moskowitz', 2.0, 8.0),
+        ('jonswap', 2.0, 8.0),
+    ],
+)
 def test_every_spectrum_integrates_to_its_hs(name, hs, tp):
     # Acceptance: 4*sqrt(m0) within 1% of Hs (Eq. 26's rounded constants give +0.16%, ITTC-2 +0.07%).
     fn = (lambda w: sp.spectrum(name, w, hs, tp)) if tp else (lambda w: sp.ittc_single(w, hs))
@@ -114,15 +126,21 @@ def test_jonswap_normalisation_by_integration(gam):
     exact = (hs**2 / 16) / _quad_m0(unnormalised)
     assert sp.jonswap_normalisation(gam) == pytest.approx(1 - 0.287 * math.log(gam), rel=1e-15)
     assert sp.jonswap_normalisation(gam) == pytest.approx(exact, rel=0.02)
-    assert 4 * math.sqrt(_quad_m0(lambda w: sp.jonswap(w, hs, tp, gam))) == pytest.approx(hs, rel=0.01)
+    assert 4 * math.sqrt(_quad_m0(lambda w: sp.jonswap(w, hs, tp, gam))) == pytest.approx(
+        hs, rel=0.01
+    )
 
 
 def test_jonswap_gamma_one_is_pm_and_peaks():
-    np.testing.assert_allclose(sp.jonswap(GRID, 2.0, 8.0, 1.0), sp.pierson_moskowitz(GRID, 2.0, 8.0), rtol=1e-12)
+    np.testing.assert_allclose(
+        sp.jonswap(GRID, 2.0, 8.0, 1.0), sp.pierson_moskowitz(GRID, 2.0, 8.0), rtol=1e-12
+    )
     w = np.linspace(0.3, 3.0, 270001)
     assert w[np.argmax(sp.jonswap(w, 2.0, 8.0))] == pytest.approx(2 * math.pi / 8.0, abs=1e-3)
     # Eq. 26 peak: wp^4 = 4B/5 (closed form); grid step 1e-5 rad/s
-    assert w[np.argmax(sp.ittc_single(w, 1.0))] == pytest.approx(2 * math.pi / sp.ittc_single_tp(1.0), abs=2e-5)
+    assert w[np.argmax(sp.ittc_single(w, 1.0))] == pytest.approx(
+        2 * math.pi / sp.ittc_single_tp(1.0), abs=2e-5
+    )
     assert sp.ittc_single_tp(1.0) == pytest.approx(5.003, abs=1e-3)
 
 

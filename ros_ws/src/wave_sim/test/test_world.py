@@ -5,6 +5,7 @@ Tolerances (measured values in docs/physics.md):
   deck tracking     Beaufort-4-like sinusoids:   heave 1 mm, roll/pitch 0.01 deg
   dynamic following moving pose + moving deck: pose 1 mm / 0.01 deg
 """
+
 from __future__ import annotations
 
 from collections.abc import Iterator
@@ -57,8 +58,14 @@ def test_defaults_and_validation() -> None:
     cfg = WorldConfig()
     assert cfg.physics_hz == 250.0 and cfg.physics_dt <= 1 / 240 and cfg.gui is False
     assert cfg.physics_hz % 50.0 == 0.0  # an integer number of physics steps per 50 Hz control tick
-    for bad in ({'physics_hz': 100.0}, {'physics_hz': 5000.0}, {'solver': 'magic'}, {'erp': 1.5},
-                {'leg_servo_bandwidth_rad_s': 500.0}, {'solver_iterations': 0}):
+    for bad in (
+        {'physics_hz': 100.0},
+        {'physics_hz': 5000.0},
+        {'solver': 'magic'},
+        {'erp': 1.5},
+        {'leg_servo_bandwidth_rad_s': 500.0},
+        {'solver_iterations': 0},
+    ):
         with pytest.raises(WorldConfigError):
             WorldConfig(**bad)
     assert issubclass(WorldConfigError, ConfigError) and issubclass(WorldConfigError, WorldError)
@@ -74,7 +81,10 @@ def test_every_massive_link_has_inertia(world: SimWorld) -> None:
         mass, _, inertia = p.getDynamicsInfo(body, link, physicsClientId=c)[:3]
         assert mass > 0 and min(inertia) > 0, (body, link)
     # the payload is on the platform: pad + payload
-    assert p.getDynamicsInfo(world._platform, -1, physicsClientId=c)[0] == GEOM.top_mass_kg + GEOM.payload_kg
+    assert (
+        p.getDynamicsInfo(world._platform, -1, physicsClientId=c)[0]
+        == GEOM.top_mass_kg + GEOM.payload_kg
+    )
 
 
 # ---------------------------------------------------------------------------- reset / frames
@@ -83,13 +93,15 @@ def test_reset_is_consistent_and_frames_follow_the_contract(world: SimWorld) -> 
     q = POSES['combined']
     world.reset(hrp, q)
     pos, quat = world.deck_pose()
-    np.testing.assert_allclose(pos, [0, 0, 0.4], atol=1e-9)          # world z = PyBullet z - deck_height_m
+    np.testing.assert_allclose(pos, [0, 0, 0.4], atol=1e-9)  # world z = PyBullet z - deck_height_m
     want = Rotation.from_euler('xyz', [hrp[1], hrp[2], 0.0])
     assert (Rotation.from_quat(quat).inv() * want).magnitude() < 1e-9
     np.testing.assert_allclose(world.platform_pose_in_deck(), q, atol=1e-9)
     ppos, pquat = world.platform_pose()
     np.testing.assert_allclose(ppos, pos + want.apply(q[:3]), atol=1e-9)
-    assert (Rotation.from_quat(pquat).inv() * want * Rotation.from_euler('xyz', q[3:])).magnitude() < 1e-9
+    assert (
+        Rotation.from_quat(pquat).inv() * want * Rotation.from_euler('xyz', q[3:])
+    ).magnitude() < 1e-9
     lengths, rates, _ = world.leg_states()
     np.testing.assert_allclose(lengths, inverse_kinematics(GEOM, q), atol=1e-12)
     np.testing.assert_array_equal(rates, 0.0)
@@ -156,10 +168,12 @@ def test_static_leg_forces_match_closed_form_statics() -> None:
     tops = top_points_in_deck(geom, q)
     u = (tops - geom.base_points()) / inverse_kinematics(geom, q)[:, None]
     m = geom.top_mass_kg + geom.payload_kg
-    z_c = (geom.top_mass_kg * geom.pad_thickness_m / 2 - geom.payload_kg * cfg.payload_height_m / 2) / m
+    z_c = (
+        geom.top_mass_kg * geom.pad_thickness_m / 2 - geom.payload_kg * cfg.payload_height_m / 2
+    ) / m
     com = Rotation.from_euler('xyz', q[3:]).apply([0, 0, z_c])
     weight = np.array([0, 0, -m * cfg.gravity_mps2])
-    a = np.vstack([u.T, np.cross(tops - q[:3], u).T])            # (6, 6) wrench of unit leg forces
+    a = np.vstack([u.T, np.cross(tops - q[:3], u).T])  # (6, 6) wrench of unit leg forces
     f_ref = np.linalg.solve(a, -np.concatenate([weight, np.cross(com, weight)]))
     np.testing.assert_allclose(forces, f_ref, rtol=2e-3)
 
@@ -172,7 +186,9 @@ def test_payload_is_carried_by_the_legs() -> None:
         with SimWorld(WorldConfig(), geom) as w:
             w.step(240)
             lengths, _, forces = w.leg_states()
-            u = (top_points_in_deck(geom, geom.neutral_pose) - geom.base_points()) / lengths[:, None]
+            u = (top_points_in_deck(geom, geom.neutral_pose) - geom.base_points()) / lengths[
+                :, None
+            ]
             sums.append(float(forces @ u[:, 2]))
     assert sums[1] - sums[0] == pytest.approx(1000.0 * 9.81, rel=1e-3)
 
@@ -180,7 +196,7 @@ def test_payload_is_carried_by_the_legs() -> None:
 # ---------------------------------------------------------------------------- (2) deck tracking
 def test_deck_tracks_beaufort4_motion_under_load(world: SimWorld) -> None:
     world.reset(deck_reference(0.0), N)
-    per = 4                                        # 60 Hz commands at 240 Hz physics
+    per = 4  # 60 Hz commands at 240 Hz physics
     errs, xy = [], []
     for k in range(int(12.0 * 60)):
         t = k * per * world.physics_dt
@@ -193,8 +209,11 @@ def test_deck_tracks_beaufort4_motion_under_load(world: SimWorld) -> None:
         world.set_deck_target(deck_reference(t), _rates(deck_reference, t))
         world.step(per)
     errs = np.max(errs, axis=0)
-    assert errs[0] < 1e-3 and errs[1] < D(0.01) and errs[2] < D(0.01), (errs[0], np.degrees(errs[1:]))
-    assert max(xy) < 1e-9                          # rotation axes through the deck origin: it moves only in z
+    assert errs[0] < 1e-3 and errs[1] < D(0.01) and errs[2] < D(0.01), (
+        errs[0],
+        np.degrees(errs[1:]),
+    )
+    assert max(xy) < 1e-9  # rotation axes through the deck origin: it moves only in z
     assert world.saturation_counts['deck_range'] == 0 and world.saturation_counts['deck_speed'] == 0
 
 
@@ -242,7 +261,7 @@ def test_leg_servo_step_response_is_speed_and_stroke_limited(world: SimWorld) ->
     l0 = world.leg_states()[0]
     n_stroke = world.saturation_counts['leg_stroke']
     n_speed = world.saturation_counts['leg_speed']
-    world.set_leg_targets(l0 + 0.3, np.full(6, 5.0))           # too fast a feed-forward: clipped + counted
+    world.set_leg_targets(l0 + 0.3, np.full(6, 5.0))  # too fast a feed-forward: clipped + counted
     assert world.saturation_counts['leg_speed'] == n_speed + 1
     rates = []
     for _ in range(120):
@@ -252,7 +271,7 @@ def test_leg_servo_step_response_is_speed_and_stroke_limited(world: SimWorld) ->
     world.set_leg_targets(l0 + 0.3, np.zeros(6))
     world.step(240)
     np.testing.assert_allclose(world.leg_states()[0], l0 + 0.3, atol=1e-4)
-    world.set_leg_targets(np.full(6, GEOM.leg_max_m + 0.5), np.zeros(6))   # beyond the stroke
+    world.set_leg_targets(np.full(6, GEOM.leg_max_m + 0.5), np.zeros(6))  # beyond the stroke
     assert world.saturation_counts['leg_stroke'] == n_stroke + 1
     world.step(480)
     assert np.abs(world.leg_states()[0] - GEOM.leg_max_m).max() < 1e-3
@@ -296,7 +315,12 @@ def test_no_nan_over_a_long_run(world: SimWorld) -> None:
         world.set_leg_targets(inverse_kinematics(GEOM, compensating_pose(GEOM, t)), np.zeros(6))
         world.step(per_tick)
     assert world.time_s - t0 == pytest.approx(60.0)
-    for v in (world.platform_pose_in_deck(), *world.leg_states(), *world.deck_pose(), *world.platform_pose()):
+    for v in (
+        world.platform_pose_in_deck(),
+        *world.leg_states(),
+        *world.deck_pose(),
+        *world.platform_pose(),
+    ):
         assert np.all(np.isfinite(v))
     assert world.closure_error().max() < 1e-4
 
@@ -326,11 +350,11 @@ def test_two_worlds_are_independent_and_close_cleanly() -> None:
     assert abs(b.deck_pose()[0][2]) < 1e-9
     assert a.time_s == pytest.approx(2.0) and b.time_s == pytest.approx(1.0)
     a.close()
-    a.close()                                        # idempotent
+    a.close()  # idempotent
     assert a.closed
     with pytest.raises(WorldError, match='closed'):
         a.step()
-    b.step(10)                                       # b unaffected by a's disconnect
+    b.step(10)  # b unaffected by a's disconnect
     np.testing.assert_allclose(b.platform_pose_in_deck(), N, atol=1e-6)
     b.close()
 
@@ -345,7 +369,9 @@ def test_runs_are_deterministic() -> None:
                 w.set_deck_target(deck_reference(t), _rates(deck_reference, t))
                 w.set_leg_targets(inverse_kinematics(GEOM, compensating_pose(GEOM, t)), np.zeros(6))
                 w.step(4)
-            states.append(np.concatenate([w.platform_pose_in_deck(), *w.leg_states(), *w.deck_pose()]))
+            states.append(
+                np.concatenate([w.platform_pose_in_deck(), *w.leg_states(), *w.deck_pose()])
+            )
     np.testing.assert_array_equal(states[0], states[1])
 
 
@@ -365,7 +391,9 @@ def test_leg_lengths_are_joint_centre_to_joint_centre(world: SimWorld) -> None:
     a_world = ppos + Rotation.from_quat(pquat).apply(GEOM.top_points())
     np.testing.assert_allclose(world.base_joint_positions(), b_world, atol=1e-9)
     np.testing.assert_allclose(lengths, np.linalg.norm(a_world - b_world, axis=1), atol=1e-5)
-    np.testing.assert_allclose(lengths, inverse_kinematics(GEOM, world.platform_pose_in_deck()), atol=1e-5)
+    np.testing.assert_allclose(
+        lengths, inverse_kinematics(GEOM, world.platform_pose_in_deck()), atol=1e-5
+    )
 
 
 # ---------------------------------------------------------------------------- rendering
@@ -374,5 +402,5 @@ def test_render_shows_the_landing_pad(world: SimWorld) -> None:
     img = world.render(160, 120)
     assert img.shape == (120, 160, 3) and img.dtype == np.uint8
     yellow = (img[:, :, 0] > 150) & (img[:, :, 1] > 120) & (img[:, :, 2] < 80)
-    assert yellow.sum() > 20                         # the marker ring is in view
+    assert yellow.sum() > 20  # the marker ring is in view
     assert img.std() > 10

@@ -20,6 +20,7 @@ Per leg, with step h = dt_s, delay d = ⌊delay_s/h + ½⌋ ticks and lag τ = l
    position follows the trapezoid x_prev + (ẋ_prev + ẋ)h/2), 'stroke' x ∈ [leg_min_m, leg_max_m]
    (at an end stop ẋ = 0). The limited state is the actuator's state for the next step.
 """
+
 from __future__ import annotations
 
 import math
@@ -43,8 +44,16 @@ class ActuatorError(ConfigError):
 class ActuatorConfig:
     """Dynamics of the six leg actuators (limits come from StewartGeometry)."""
 
-    delay_s: float = param(0.15, 0.0, 2.0, 's', 'transport delay of the leg servo chain (rounded to whole physics steps)')
-    lag_s: float = param(0.05, 0.0, 5.0, 's', 'first-order lag time constant of the leg servo (0 = none)')
+    delay_s: float = param(
+        0.15,
+        0.0,
+        2.0,
+        's',
+        'transport delay of the leg servo chain (rounded to whole physics steps)',
+    )
+    lag_s: float = param(
+        0.05, 0.0, 5.0, 's', 'first-order lag time constant of the leg servo (0 = none)'
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -85,7 +94,9 @@ class LegActuators:
         saturated: True if the last step clipped any leg.
     """
 
-    def __init__(self, cfg: ActuatorConfig, geom: StewartGeometry, dt_s: float, initial_lengths: ArrayLike) -> None:
+    def __init__(
+        self, cfg: ActuatorConfig, geom: StewartGeometry, dt_s: float, initial_lengths: ArrayLike
+    ) -> None:
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             msg = f'dt_s: {dt_s!r} must be a finite number > 0 s'
             raise ActuatorError(msg)
@@ -110,12 +121,14 @@ class LegActuators:
             raise ActuatorError(msg)
         self._x, self._v = x, np.zeros(6)
         self._cmd_p, self._cmd_v = x.copy(), np.zeros(6)
-        self._age = 0          # steps since the held command was given
-        self._interval = 1     # steps between the last two commands (extrapolation horizon)
-        self._since_last = 0   # steps since the previous command() call
+        self._age = 0  # steps since the held command was given
+        self._interval = 1  # steps between the last two commands (extrapolation horizon)
+        self._since_last = 0  # steps since the previous command() call
         self._seen = False
         zero = np.zeros(6)
-        self._fifo: deque[tuple[np.ndarray, np.ndarray]] = deque([(x.copy(), zero)] * self.delay_steps)
+        self._fifo: deque[tuple[np.ndarray, np.ndarray]] = deque(
+            [(x.copy(), zero)] * self.delay_steps
+        )
         self.counts = dict.fromkeys(SATURATION_KINDS, 0)
         self.saturated = False
 

@@ -13,6 +13,7 @@ printed (the CPU figure is less disturbed by other processes on a shared machine
 ``--repeats`` runs is reported. ``--sweep`` adds the fidelity/speed trade-off table: solver and
 iteration count vs settled pose error (IK legs, payload, several poses) vs real-time factor.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -31,19 +32,31 @@ CTRL_HZ = 60.0
 def deck_reference(t: np.ndarray | float) -> np.ndarray:
     """Beaufort-4-like deck motion [heave m, roll rad, pitch rad] at time(s) t, shape (3,) or (3, N)."""
     t = np.asarray(t, dtype=float)
-    return np.array([0.2 * np.sin(2 * np.pi * t / 5.5),
-                     np.radians(2.0) * np.sin(2 * np.pi * t / 6.0),
-                     np.radians(1.5) * np.sin(2 * np.pi * t / 7.0 + 0.5)])
+    return np.array(
+        [
+            0.2 * np.sin(2 * np.pi * t / 5.5),
+            np.radians(2.0) * np.sin(2 * np.pi * t / 6.0),
+            np.radians(1.5) * np.sin(2 * np.pi * t / 7.0 + 0.5),
+        ]
+    )
 
 
 def compensating_pose(geom: StewartGeometry, t: float) -> np.ndarray:
     """Platform pose q (6,) in the deck frame that cancels deck_reference(t) plus small x/y/yaw motion."""
     h = deck_reference(t)
-    return geom.neutral_pose + np.array([0.05 * np.sin(2 * np.pi * t / 4.0), 0.05 * np.cos(2 * np.pi * t / 5.0),
-                                         -h[0], -h[1], -h[2], np.radians(3.0) * np.sin(2 * np.pi * t / 8.0)])
+    return geom.neutral_pose + np.array(
+        [
+            0.05 * np.sin(2 * np.pi * t / 4.0),
+            0.05 * np.cos(2 * np.pi * t / 5.0),
+            -h[0],
+            -h[1],
+            -h[2],
+            np.radians(3.0) * np.sin(2 * np.pi * t / 8.0),
+        ]
+    )
 
 
-Timing = tuple[float, float, float]     # (wall s, process cpu s, simulated s)
+Timing = tuple[float, float, float]  # (wall s, process cpu s, simulated s)
 
 
 def _timed(world: SimWorld, fn: Callable[[], None]) -> Timing:
@@ -70,8 +83,16 @@ def bench_driven(world: SimWorld, steps: int) -> Timing:
     deck = deck_reference(t).T
     deck_v = ((deck_reference(t + eps) - deck_reference(t - eps)) / (2 * eps)).T
     legs = np.array([inverse_kinematics(g, compensating_pose(g, ti)) for ti in t])
-    legs_v = np.array([(inverse_kinematics(g, compensating_pose(g, ti + eps))
-                        - inverse_kinematics(g, compensating_pose(g, ti - eps))) / (2 * eps) for ti in t])
+    legs_v = np.array(
+        [
+            (
+                inverse_kinematics(g, compensating_pose(g, ti + eps))
+                - inverse_kinematics(g, compensating_pose(g, ti - eps))
+            )
+            / (2 * eps)
+            for ti in t
+        ]
+    )
     world.reset(deck[0], compensating_pose(g, 0.0))
 
     def run() -> None:
@@ -90,8 +111,13 @@ def settled_error(world: SimWorld, settle_s: float = 1.0) -> tuple[float, float,
     """
     g = world.geom
     d = np.radians
-    poses = [g.neutral_pose, g.neutral_pose + [0, 0, 0.3, 0, 0, 0], g.neutral_pose + [0, 0, 0, d(10), 0, 0],
-             g.neutral_pose + [0, 0, 0, 0, 0, d(15)], g.neutral_pose + [0.3, -0.2, 0.1, d(5), d(5), d(-10)]]
+    poses = [
+        g.neutral_pose,
+        g.neutral_pose + [0, 0, 0.3, 0, 0, 0],
+        g.neutral_pose + [0, 0, 0, d(10), 0, 0],
+        g.neutral_pose + [0, 0, 0, 0, 0, d(15)],
+        g.neutral_pose + [0.3, -0.2, 0.1, d(5), d(5), d(-10)],
+    ]
     e_pos = e_ang = e_leg = 0.0
     for q in poses:
         world.reset(np.zeros(3), g.neutral_pose)
@@ -105,20 +131,36 @@ def settled_error(world: SimWorld, settle_s: float = 1.0) -> tuple[float, float,
     return e_pos, e_ang, e_leg
 
 
-def _best(world: SimWorld, fn: Callable[[SimWorld, int], Timing], steps: int, repeats: int) -> Timing:
+def _best(
+    world: SimWorld, fn: Callable[[SimWorld, int], Timing], steps: int, repeats: int
+) -> Timing:
     runs = [fn(world, steps) for _ in range(max(1, repeats))]
     return min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Print steps/s and real-time factors of the default world; optionally the trade-off sweep."""
-    ap = argparse.ArgumentParser(prog='python -m wave_sim.bench_physics', description=__doc__.split('\n')[0])
-    ap.add_argument('--sim-seconds', type=float, default=10.0, help='simulated time per run [s] (default 10)')
-    ap.add_argument('--repeats', type=int, default=3, help='runs per scenario; the best is reported (default 3)')
-    ap.add_argument('--solver', choices=('dantzig', 'si'), default=None, help='override WorldConfig.solver')
-    ap.add_argument('--iterations', type=int, default=None, help='override WorldConfig.solver_iterations')
-    ap.add_argument('--physics-hz', type=float, default=None, help='override WorldConfig.physics_hz')
-    ap.add_argument('--sweep', action='store_true', help='also print the solver/iterations trade-off table')
+    ap = argparse.ArgumentParser(
+        prog='python -m wave_sim.bench_physics', description=__doc__.split('\n')[0]
+    )
+    ap.add_argument(
+        '--sim-seconds', type=float, default=10.0, help='simulated time per run [s] (default 10)'
+    )
+    ap.add_argument(
+        '--repeats', type=int, default=3, help='runs per scenario; the best is reported (default 3)'
+    )
+    ap.add_argument(
+        '--solver', choices=('dantzig', 'si'), default=None, help='override WorldConfig.solver'
+    )
+    ap.add_argument(
+        '--iterations', type=int, default=None, help='override WorldConfig.solver_iterations'
+    )
+    ap.add_argument(
+        '--physics-hz', type=float, default=None, help='override WorldConfig.physics_hz'
+    )
+    ap.add_argument(
+        '--sweep', action='store_true', help='also print the solver/iterations trade-off table'
+    )
     args = ap.parse_args(argv)
 
     overrides: dict[str, object] = {}
@@ -131,27 +173,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     cfg = WorldConfig(**overrides)
     geom = StewartGeometry()
     steps = max(1, int(round(args.sim_seconds * cfg.physics_hz)))
-    print(f'wave_sim physics benchmark: physics_hz={cfg.physics_hz:g} solver={cfg.solver} '
-          f'solver_iterations={cfg.solver_iterations} erp={cfg.erp:g} payload={geom.payload_kg:g} kg, '
-          f'{steps} steps x {args.repeats} runs (best reported)')
+    print(
+        f'wave_sim physics benchmark: physics_hz={cfg.physics_hz:g} solver={cfg.solver} '
+        f'solver_iterations={cfg.solver_iterations} erp={cfg.erp:g} payload={geom.payload_kg:g} kg, '
+        f'{steps} steps x {args.repeats} runs (best reported)'
+    )
     with SimWorld(cfg, geom) as world:
         for name, fn in (('hold', bench_hold), ('driven', bench_driven)):
             wall, cpu, sim = _best(world, fn, steps, args.repeats)
             n = sim / world.physics_dt
-            print(f'  {name:7s} {n / wall:8.0f} steps/s  {1e6 * wall / n:6.1f} us/step  '
-                  f'RTF wall {sim / wall:5.1f}x  RTF cpu {sim / cpu:5.1f}x')
+            print(
+                f'  {name:7s} {n / wall:8.0f} steps/s  {1e6 * wall / n:6.1f} us/step  '
+                f'RTF wall {sim / wall:5.1f}x  RTF cpu {sim / cpu:5.1f}x'
+            )
     if args.sweep:
-        print('\ntrade-off (settled error over 5 poses with payload; RTF = driven scenario, wall clock):')
-        print(f'  {"solver":8s} {"iter":>5s} {"pos err mm":>11s} {"ang err deg":>12s} {"leg err mm":>11s} '
-              f'{"RTF wall":>9s} {"RTF cpu":>8s}')
-        cases = [('si', 10), ('si', 20), ('si', 50), ('si', 100), ('si', 200), ('dantzig', cfg.solver_iterations)]
+        print(
+            '\ntrade-off (settled error over 5 poses with payload; RTF = driven scenario, wall clock):'
+        )
+        print(
+            f'  {"solver":8s} {"iter":>5s} {"pos err mm":>11s} {"ang err deg":>12s} {"leg err mm":>11s} '
+            f'{"RTF wall":>9s} {"RTF cpu":>8s}'
+        )
+        cases = [
+            ('si', 10),
+            ('si', 20),
+            ('si', 50),
+            ('si', 100),
+            ('si', 200),
+            ('dantzig', cfg.solver_iterations),
+        ]
         for solver, iters in cases:
             c = WorldConfig(**{**overrides, 'solver': solver, 'solver_iterations': iters})
             with SimWorld(c, geom) as world:
                 e_pos, e_ang, e_leg = settled_error(world)
                 wall, cpu, sim = _best(world, bench_driven, steps, args.repeats)
-            print(f'  {solver:8s} {iters:5d} {1e3 * e_pos:11.4f} {np.degrees(e_ang):12.5f} {1e3 * e_leg:11.4f} '
-                  f'{sim / wall:8.1f}x {sim / cpu:7.1f}x')
+            print(
+                f'  {solver:8s} {iters:5d} {1e3 * e_pos:11.4f} {np.degrees(e_ang):12.5f} {1e3 * e_leg:11.4f} '
+                f'{sim / wall:8.1f}x {sim / cpu:7.1f}x'
+            )
     return 0
 
 

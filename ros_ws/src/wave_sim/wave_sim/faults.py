@@ -35,6 +35,7 @@ time, both inside ``[transport_at_s, transport_at_s + transport_duration_s)`` of
 Process fault: the orchestrator SIGKILLs the process of ``kill_role`` once the sim time reaches
 ``kill_at_s`` (+ jitter).
 """
+
 from __future__ import annotations
 
 import math
@@ -58,34 +59,60 @@ class FaultError(ConfigError):
 class FaultConfig:
     """Injected faults of a run (all off by default). Times are sim time [s]."""
 
-    seed: int = param(0, 0, 2**31 - 1, '', 'added to run.seed: seed of the fault times, spikes and drops')
-    jitter_s: float = param(0.0, 0.0, 3600.0, 's', 'each fault start time is shifted by U(0, jitter_s)')
+    seed: int = param(
+        0, 0, 2**31 - 1, '', 'added to run.seed: seed of the fault times, spikes and drops'
+    )
+    jitter_s: float = param(
+        0.0, 0.0, 3600.0, 's', 'each fault start time is shifted by U(0, jitter_s)'
+    )
     # -- sensor faults (wave_sim, /deck/pose_measured)
     nonfinite_at_s: float = param(5.0, 0.0, 86400.0, 's', 'start of the NaN/Inf burst')
-    nonfinite_duration_s: float = param(0.0, 0.0, 60.0, 's', 'length of the NaN/Inf burst (0 = off)')
-    nonfinite_kind: str = param('nan_values', choices=('nan_values', 'inf_values', 'mixed'),
-                                doc="burst samples: NaN, +Inf, or alternately NaN / -Inf (not 'nan': ROS YAML reads it as a float)")
+    nonfinite_duration_s: float = param(
+        0.0, 0.0, 60.0, 's', 'length of the NaN/Inf burst (0 = off)'
+    )
+    nonfinite_kind: str = param(
+        'nan_values',
+        choices=('nan_values', 'inf_values', 'mixed'),
+        doc="burst samples: NaN, +Inf, or alternately NaN / -Inf (not 'nan': ROS YAML reads it as a float)",
+    )
     frozen_at_s: float = param(5.0, 0.0, 86400.0, 's', 'start of the frozen-sensor window')
-    frozen_duration_s: float = param(0.0, 0.0, 600.0, 's', 'frozen sensor: first value repeated (0 = off)')
+    frozen_duration_s: float = param(
+        0.0, 0.0, 600.0, 's', 'frozen sensor: first value repeated (0 = off)'
+    )
     spike_at_s: float = param(5.0, 0.0, 86400.0, 's', 'start of the spike window')
     spike_window_s: float = param(1.0, 0.0, 600.0, 's', 'spikes are drawn at ticks in this window')
     spike_count: int = param(0, 0, 10000, '', 'number of spiked samples (0 = off)')
-    spike_sigma: float = param(10.0, 0.0, 1000.0, 'σ', 'spike size in sensor white-noise standard deviations')
+    spike_sigma: float = param(
+        10.0, 0.0, 1000.0, 'σ', 'spike size in sensor white-noise standard deviations'
+    )
     dropout_at_s: float = param(5.0, 0.0, 86400.0, 's', 'start of the measurement dropout')
     dropout_duration_s: float = param(0.0, 0.0, 60.0, 's', 'no measurement published (0 = off)')
-    stamp_fault_at_s: float = param(5.0, 0.0, 86400.0, 's', 'first tick with an extra, badly stamped message')
+    stamp_fault_at_s: float = param(
+        5.0, 0.0, 86400.0, 's', 'first tick with an extra, badly stamped message'
+    )
     stamp_fault_count: int = param(0, 0, 10000, '', 'ticks with an extra message (0 = off)')
-    stamp_fault_kind: str = param('both', choices=('duplicate', 'out_of_order', 'both'),
-                                  doc='stamp of the extra message: same tick, older tick, or alternately')
+    stamp_fault_kind: str = param(
+        'both',
+        choices=('duplicate', 'out_of_order', 'both'),
+        doc='stamp of the extra message: same tick, older tick, or alternately',
+    )
     stamp_fault_lag_ticks: int = param(3, 1, 1000, 'ticks', 'out_of_order: how many ticks older')
     bias_at_s: float = param(5.0, 0.0, 86400.0, 's', 'time of the step bias')
     bias_heave_m: float = param(0.0, -1.0, 1.0, 'm', 'heave step bias added from bias_at_s on')
-    bias_angle_deg: float = param(0.0, -10.0, 10.0, 'deg', 'roll and pitch step bias added from bias_at_s on')
+    bias_angle_deg: float = param(
+        0.0, -10.0, 10.0, 'deg', 'roll and pitch step bias added from bias_at_s on'
+    )
     # -- transport faults (hinf_filter output /deck/pose_filtered)
     transport_at_s: float = param(5.0, 0.0, 86400.0, 's', 'start of the transport-fault window')
-    transport_duration_s: float = param(0.0, 0.0, 86400.0, 's', 'length of the transport-fault window (0 = off)')
-    drop_probability: float = param(0.0, 0.0, 1.0, '', 'probability a /deck/pose_filtered message is dropped')
-    delay_s: float = param(0.0, 0.0, 10.0, 's', 'wall-time delay added to each filter callback (slow node)')
+    transport_duration_s: float = param(
+        0.0, 0.0, 86400.0, 's', 'length of the transport-fault window (0 = off)'
+    )
+    drop_probability: float = param(
+        0.0, 0.0, 1.0, '', 'probability a /deck/pose_filtered message is dropped'
+    )
+    delay_s: float = param(
+        0.0, 0.0, 10.0, 's', 'wall-time delay added to each filter callback (slow node)'
+    )
     # -- process fault (orchestrator)
     kill_role: str = param('', choices=KILL_ROLES, doc="node process to SIGKILL ('' = none)")
     kill_at_s: float = param(2.0, 0.0, 86400.0, 's', 'sim time of the SIGKILL')
@@ -99,9 +126,15 @@ class FaultConfig:
     @property
     def sensor_active(self) -> bool:
         """True if any sensor fault is configured."""
-        return bool(self.nonfinite_duration_s > 0 or self.frozen_duration_s > 0 or self.spike_count > 0
-                    or self.dropout_duration_s > 0 or self.stamp_fault_count > 0
-                    or self.bias_heave_m != 0.0 or self.bias_angle_deg != 0.0)
+        return bool(
+            self.nonfinite_duration_s > 0
+            or self.frozen_duration_s > 0
+            or self.spike_count > 0
+            or self.dropout_duration_s > 0
+            or self.stamp_fault_count > 0
+            or self.bias_heave_m != 0.0
+            or self.bias_angle_deg != 0.0
+        )
 
     @property
     def transport_active(self) -> bool:
@@ -125,8 +158,16 @@ class FaultTimes(NamedTuple):
 def fault_times(cfg: FaultConfig, run_seed: int) -> FaultTimes:
     """Jittered start times, drawn in field order from ``default_rng(run_seed + cfg.seed)``."""
     rng = np.random.default_rng(run_seed + cfg.seed)
-    base = (cfg.nonfinite_at_s, cfg.frozen_at_s, cfg.spike_at_s, cfg.dropout_at_s, cfg.stamp_fault_at_s,
-            cfg.bias_at_s, cfg.transport_at_s, cfg.kill_at_s)
+    base = (
+        cfg.nonfinite_at_s,
+        cfg.frozen_at_s,
+        cfg.spike_at_s,
+        cfg.dropout_at_s,
+        cfg.stamp_fault_at_s,
+        cfg.bias_at_s,
+        cfg.transport_at_s,
+        cfg.kill_at_s,
+    )
     jit = rng.uniform(0.0, cfg.jitter_s, len(base)) if cfg.jitter_s > 0 else np.zeros(len(base))
     return FaultTimes(*(float(b + j) for b, j in zip(base, jit)))
 
@@ -152,7 +193,9 @@ class SensorFaults:
     Call :meth:`apply` once per tick, in tick order.
     """
 
-    def __init__(self, cfg: FaultConfig, dt_s: float, noise_sigma: ArrayLike, run_seed: int) -> None:
+    def __init__(
+        self, cfg: FaultConfig, dt_s: float, noise_sigma: ArrayLike, run_seed: int
+    ) -> None:
         if not (dt_s > 0 and math.isfinite(dt_s)):
             msg = f'dt_s: {dt_s!r} must be a finite number > 0 s'
             raise FaultError(msg)
@@ -172,10 +215,19 @@ class SensorFaults:
         signs = rng.choice((-1.0, 1.0), size=(n, 3))
         self.spikes = {int(k): cfg.spike_sigma * sigma * s for k, s in zip(chosen, signs)}
         deg = math.radians(1.0)
-        self._bias = np.array([cfg.bias_heave_m, cfg.bias_angle_deg * deg, cfg.bias_angle_deg * deg])
+        self._bias = np.array(
+            [cfg.bias_heave_m, cfg.bias_angle_deg * deg, cfg.bias_angle_deg * deg]
+        )
         self._frozen_value: np.ndarray | None = None
-        self.counts = {'nonfinite': 0, 'frozen': 0, 'spikes': 0, 'dropout': 0, 'duplicate': 0,
-                       'out_of_order': 0, 'biased': 0}
+        self.counts = {
+            'nonfinite': 0,
+            'frozen': 0,
+            'spikes': 0,
+            'dropout': 0,
+            'duplicate': 0,
+            'out_of_order': 0,
+            'biased': 0,
+        }
 
     def apply(self, k: int, meas: ArrayLike) -> list[tuple[int, np.ndarray]]:
         """Messages to publish at tick ``k`` for the sample ``meas`` (3,): (stamp tick, values).

@@ -6,6 +6,7 @@ percentile call O(ticks). :class:`LatencyHistogram` keeps counts in log-spaced b
 constant memory, O(1) per sample, percentiles to the bin resolution (relative width
 ``10**(1/bins_per_decade) - 1``, 1.2 % by default), exact count, mean and maximum.
 """
+
 from __future__ import annotations
 
 import math
@@ -21,7 +22,10 @@ class LatencyHistogram:
 
     def __init__(self, lo_s: float = 1e-6, hi_s: float = 100.0, bins_per_decade: int = 200) -> None:
         if not (0.0 < lo_s < hi_s and bins_per_decade >= 1):
-            msg = f'LatencyHistogram: need 0 < lo_s < hi_s and bins_per_decade >= 1, got {lo_s}, {hi_s}, {bins_per_decade}'
+            msg = (
+                'LatencyHistogram: need 0 < lo_s < hi_s and bins_per_decade >= 1, '
+                f'got {lo_s}, {hi_s}, {bins_per_decade}'
+            )
             raise ValueError(msg)
         self._log_lo = math.log10(lo_s)
         self._k = float(bins_per_decade)

@@ -18,12 +18,14 @@ is interpolated by a not-a-knot cubic spline (C², handles irregular steps), whi
 variance of a sampled swell within O((ωΔt)⁴) where linear interpolation loses a fraction
 ≈ (1 − ρ₁)/3 (ρ₁ the lag-1 autocorrelation: 1.4% of std for the 1.28 Hz buoy record).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,8 +33,8 @@ from scipy.integrate import cumulative_trapezoid
 from scipy.interpolate import CubicSpline
 from scipy.special import gammaln
 
+from wave_sim.spectra import SPECTRA, G, ittc_single_tp, spectrum
 from wavecomp_common.config import ConfigError, param, validate
-from wave_sim.spectra import G, SPECTRA, ittc_single_tp, spectrum
 
 
 class SeaError(ConfigError):
@@ -48,11 +50,15 @@ class SeaPreset(NamedTuple):
     source: str
 
 
-_BEAUFORT_SRC = ('WMO/Met Office Beaufort scale, "probable height of waves" (well-developed wind '
-                 'waves of the open sea); Tp = 5.00·√Hs, the peak of the fully developed ITTC/PM '
-                 'spectrum (spectra.ittc_single_tp)')
-_WMO_SRC = ('WMO Code Table 3700 (state of the sea), Hs = middle of the band; Tp = 5.00·√Hs '
-            '(fully developed ITTC/PM peak, spectra.ittc_single_tp)')
+_BEAUFORT_SRC = (
+    'WMO/Met Office Beaufort scale, "probable height of waves" (well-developed wind '
+    'waves of the open sea); Tp = 5.00·√Hs, the peak of the fully developed ITTC/PM '
+    'spectrum (spectra.ittc_single_tp)'
+)
+_WMO_SRC = (
+    'WMO Code Table 3700 (state of the sea), Hs = middle of the band; Tp = 5.00·√Hs '
+    '(fully developed ITTC/PM peak, spectra.ittc_single_tp)'
+)
 _CALM_TP_S = 1.0  # nominal: calm presets have no waves, Tp only sets the frequency grid
 
 
@@ -67,7 +73,9 @@ PRESETS: dict[str, SeaPreset] = {
     'beaufort_1': _preset(0.1, 'light air, ripples', _BEAUFORT_SRC),
     'beaufort_2': _preset(0.2, 'light breeze, small wavelets', _BEAUFORT_SRC),
     'beaufort_3': _preset(0.6, 'gentle breeze, large wavelets', _BEAUFORT_SRC),
-    'beaufort_4': _preset(1.0, 'moderate breeze, small waves (the paper\'s "fourth level wind")', _BEAUFORT_SRC),
+    'beaufort_4': _preset(
+        1.0, 'moderate breeze, small waves (the paper\'s "fourth level wind")', _BEAUFORT_SRC
+    ),
     'beaufort_5': _preset(2.0, 'fresh breeze, moderate waves', _BEAUFORT_SRC),
     'beaufort_6': _preset(3.0, 'strong breeze, large waves', _BEAUFORT_SRC),
     'beaufort_7': _preset(4.0, 'near gale, sea heaps up', _BEAUFORT_SRC),
@@ -89,21 +97,36 @@ AUTO_BAND_QUANTILES = (0.001, 0.999)
 class SeaConfig:
     """Sea state and how the wave field is synthesised (or read from a record)."""
 
-    preset: str = param('beaufort_4', unit='', doc='named sea state (Beaufort/WMO) or custom',
-                        choices=(*PRESETS, 'custom'))
-    spectrum: str = param('ittc_single', doc='wave spectrum (ittc_single is the paper Eq. 26)',
-                          choices=SPECTRA)
+    preset: str = param(
+        'beaufort_4',
+        unit='',
+        doc='named sea state (Beaufort/WMO) or custom',
+        choices=(*PRESETS, 'custom'),
+    )
+    spectrum: str = param(
+        'ittc_single', doc='wave spectrum (ittc_single is the paper Eq. 26)', choices=SPECTRA
+    )
     hs_m: float = param(0.0, 0.0, 20.0, 'm', 'significant wave height; 0 = the preset value')
-    tp_s: float = param(0.0, 0.0, 30.0, 's', 'peak period; 0 = the preset value (ittc_single: from Hs)')
+    tp_s: float = param(
+        0.0, 0.0, 30.0, 's', 'peak period; 0 = the preset value (ittc_single: from Hs)'
+    )
     gamma: float = param(3.3, 1.0, 7.0, '', 'JONSWAP peak enhancement factor')
     sigma_a: float = param(0.07, 0.01, 0.5, '', 'JONSWAP width below the peak')
     sigma_b: float = param(0.09, 0.01, 0.5, '', 'JONSWAP width above the peak')
     n_components: int = param(256, 16, 8192, '', 'number of wave components')
-    omega_min_rad_s: float = param(0.0, 0.0, 50.0, 'rad/s', 'lower band edge; 0 = auto (0.1% energy quantile)')
-    omega_max_rad_s: float = param(0.0, 0.0, 50.0, 'rad/s', 'upper band edge; 0 = auto (99.9% energy quantile)')
+    omega_min_rad_s: float = param(
+        0.0, 0.0, 50.0, 'rad/s', 'lower band edge; 0 = auto (0.1% energy quantile)'
+    )
+    omega_max_rad_s: float = param(
+        0.0, 0.0, 50.0, 'rad/s', 'upper band edge; 0 = auto (99.9% energy quantile)'
+    )
     spreading_s: float = param(0.0, 0.0, 100.0, '', 'cos-2s spreading exponent; 0 = long-crested')
-    direction_deg: float = param(0.0, -360.0, 360.0, 'deg', 'mean direction the waves travel toward (0 = +x)')
-    record_csv: str = param('', doc='measured record CSV (t_s,heave_m[,roll_deg,pitch_deg]); replaces the synthetic sea')
+    direction_deg: float = param(
+        0.0, -360.0, 360.0, 'deg', 'mean direction the waves travel toward (0 = +x)'
+    )
+    record_csv: str = param(
+        '', doc='measured record CSV (t_s,heave_m[,roll_deg,pitch_deg]); replaces the synthetic sea'
+    )
     record_start_s: float = param(0.0, 0.0, 1.0e7, 's', 'record time at sim time 0')
     record_column: str = param('heave_m', doc='record column used as heave')
 
@@ -113,15 +136,20 @@ class SeaConfig:
         except ConfigError as exc:
             raise SeaError(str(exc)) from None
         if self.spectrum == 'ittc_single' and self.tp_s > 0.0:
-            msg = (f'tp_s: {self.tp_s!r} is not used by spectrum ittc_single (its peak period '
-                   f'follows from Hs); set tp_s to 0 or choose another spectrum')
+            msg = (
+                f'tp_s: {self.tp_s!r} is not used by spectrum ittc_single (its peak period '
+                f'follows from Hs); set tp_s to 0 or choose another spectrum'
+            )
             raise SeaError(msg)
         if self.preset == 'custom':
             if self.hs_m <= 0.0:
                 msg = f'hs_m: {self.hs_m!r} must be > 0 with preset custom; allowed (0, 20] m'
                 raise SeaError(msg)
             if self.spectrum != 'ittc_single' and self.tp_s <= 0.0:
-                msg = f'tp_s: {self.tp_s!r} must be > 0 with preset custom and spectrum {self.spectrum}; allowed (0, 30] s'
+                msg = (
+                    f'tp_s: {self.tp_s!r} must be > 0 with preset custom and spectrum '
+                    f'{self.spectrum}; allowed (0, 30] s'
+                )
                 raise SeaError(msg)
         lo, hi = self.omega_min_rad_s, self.omega_max_rad_s
         if lo > 0.0 and hi > 0.0 and lo >= hi:
@@ -160,7 +188,12 @@ def spreading_function(theta: ArrayLike, s: float) -> np.ndarray:
     C(s) = Γ(s+1)² 2^(2s−1) / (π Γ(2s+1)) (Longuet-Higgins et al. 1963).
     """
     th = np.asarray(theta, dtype=float)
-    logc = 2.0 * gammaln(s + 1.0) + (2.0 * s - 1.0) * math.log(2.0) - math.log(math.pi) - gammaln(2.0 * s + 1.0)
+    logc = (
+        2.0 * gammaln(s + 1.0)
+        + (2.0 * s - 1.0) * math.log(2.0)
+        - math.log(math.pi)
+        - gammaln(2.0 * s + 1.0)
+    )
     return np.exp(logc) * np.abs(np.cos(th / 2.0)) ** (2.0 * s)
 
 
@@ -175,10 +208,15 @@ class WaveField:
     [rad/m]. ``band`` is the (lo, hi) frequency band [rad/s] the components were drawn from.
     """
 
-    def __init__(self, amplitudes: ArrayLike, omegas: ArrayLike, phases: ArrayLike,
-                 directions: ArrayLike | float = 0.0,
-                 target: Callable[[np.ndarray], np.ndarray] | None = None,
-                 band: tuple[float, float] | None = None) -> None:
+    def __init__(
+        self,
+        amplitudes: ArrayLike,
+        omegas: ArrayLike,
+        phases: ArrayLike,
+        directions: ArrayLike | float = 0.0,
+        target: Callable[[np.ndarray], np.ndarray] | None = None,
+        band: tuple[float, float] | None = None,
+    ) -> None:
         a = np.atleast_1d(np.asarray(amplitudes, dtype=float))
         w = np.atleast_1d(np.asarray(omegas, dtype=float))
         p = np.atleast_1d(np.asarray(phases, dtype=float))
@@ -186,7 +224,12 @@ class WaveField:
         if a.ndim != 1 or w.shape != a.shape or p.shape != a.shape:
             msg = f'amplitudes, omegas, phases must be 1-D of equal length, got {a.shape}, {w.shape}, {p.shape}'
             raise SeaError(msg)
-        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(w)) and np.all(np.isfinite(p)) and np.all(np.isfinite(d))):
+        if not (
+            np.all(np.isfinite(a))
+            and np.all(np.isfinite(w))
+            and np.all(np.isfinite(p))
+            and np.all(np.isfinite(d))
+        ):
             raise SeaError('wave components must be finite')
         if np.any(a < 0.0) or np.any(w <= 0.0):
             raise SeaError('wave amplitudes must be >= 0 and frequencies > 0 rad/s')
@@ -219,13 +262,21 @@ class WaveField:
         keep = np.concatenate([[True], np.diff(e) > 0.0])
         g_k, e_k = grid[keep], e[keep]
         total = e_k[-1]
-        e_lo = (float(np.interp(cfg.omega_min_rad_s, g_k, e_k)) if cfg.omega_min_rad_s > 0.0
-                else AUTO_BAND_QUANTILES[0] * total)
-        e_hi = (float(np.interp(cfg.omega_max_rad_s, g_k, e_k)) if cfg.omega_max_rad_s > 0.0
-                else AUTO_BAND_QUANTILES[1] * total)
+        e_lo = (
+            float(np.interp(cfg.omega_min_rad_s, g_k, e_k))
+            if cfg.omega_min_rad_s > 0.0
+            else AUTO_BAND_QUANTILES[0] * total
+        )
+        e_hi = (
+            float(np.interp(cfg.omega_max_rad_s, g_k, e_k))
+            if cfg.omega_max_rad_s > 0.0
+            else AUTO_BAND_QUANTILES[1] * total
+        )
         if e_hi <= e_lo:
-            msg = (f'omega band [{cfg.omega_min_rad_s}, {cfg.omega_max_rad_s}] rad/s holds no wave energy '
-                   f'of the spectrum (peak {wp:.3f} rad/s)')
+            msg = (
+                f'omega band [{cfg.omega_min_rad_s}, {cfg.omega_max_rad_s}] rad/s holds no wave energy '
+                f'of the spectrum (peak {wp:.3f} rad/s)'
+            )
             raise SeaError(msg)
         n = cfg.n_components
         strata = e_lo + (np.arange(n) + rng.uniform(0.0, 1.0, n)) * (e_hi - e_lo) / n
@@ -253,13 +304,18 @@ class WaveField:
     def target_spectrum(self, omega: ArrayLike) -> np.ndarray:
         """The spectrum S(ω) [m²·s/rad] the field was drawn from (shape of ``omega``)."""
         if self._target is None:
-            raise SeaError('this wave field was built from component arrays and has no target spectrum')
+            raise SeaError(
+                'this wave field was built from component arrays and has no target spectrum'
+            )
         return self._target(np.asarray(omega, dtype=float))
 
-    def _sum(self, t: ArrayLike, x: ArrayLike, y: ArrayLike, coef: np.ndarray, sine: bool) -> np.ndarray:
+    def _sum(
+        self, t: ArrayLike, x: ArrayLike, y: ArrayLike, coef: np.ndarray, sine: bool
+    ) -> np.ndarray:
         """Σᵢ coefᵢ·{cos|sin}(ωᵢt − kᵢ(x cosθᵢ + y sinθᵢ) + φᵢ), broadcast over t, x, y."""
-        tt, xx, yy = np.broadcast_arrays(np.asarray(t, dtype=float), np.asarray(x, dtype=float),
-                                         np.asarray(y, dtype=float))
+        tt, xx, yy = np.broadcast_arrays(
+            np.asarray(t, dtype=float), np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        )
         shape = tt.shape
         tf, xf, yf = tt.ravel(), xx.ravel(), yy.ravel()
         kx = self.wavenumbers * np.cos(self.directions)
@@ -269,7 +325,12 @@ class WaveField:
         fn = np.sin if sine else np.cos
         for i in range(0, tf.size, step):
             s = slice(i, i + step)
-            ph = (np.outer(tf[s], self.omegas) - np.outer(xf[s], kx) - np.outer(yf[s], ky) + self.phases)
+            ph = (
+                np.outer(tf[s], self.omegas)
+                - np.outer(xf[s], kx)
+                - np.outer(yf[s], ky)
+                + self.phases
+            )
             out[s] = fn(ph) @ coef
         return out.reshape(shape)
 
@@ -277,17 +338,22 @@ class WaveField:
         """Surface elevation η(t, x, y) [m] (world frame, z up); shape of broadcast(t, x, y)."""
         return self._sum(t, x, y, self.amplitudes, sine=False)
 
-    def slopes(self, t: ArrayLike, x: ArrayLike = 0.0, y: ArrayLike = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    def slopes(
+        self, t: ArrayLike, x: ArrayLike = 0.0, y: ArrayLike = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Surface slopes (∂η/∂x, ∂η/∂y) [-] in world axes, each of shape broadcast(t, x, y).
 
         ∂η/∂x = Σ aᵢ kᵢ cos θᵢ · sin(ωᵢt − kᵢ·x + φᵢ), likewise y with sin θᵢ.
         """
         ak = self.amplitudes * self.wavenumbers
-        return (self._sum(t, x, y, ak * np.cos(self.directions), sine=True),
-                self._sum(t, x, y, ak * np.sin(self.directions), sine=True))
+        return (
+            self._sum(t, x, y, ak * np.cos(self.directions), sine=True),
+            self._sum(t, x, y, ak * np.sin(self.directions), sine=True),
+        )
 
 
 # --------------------------------------------------------------------------- measured records
+
 
 class MeasuredRecord(NamedTuple):
     """A measured deck/sea record: times [s] (strictly increasing), heave [m], roll/pitch [rad] or None."""
@@ -330,7 +396,9 @@ def load_record(path: str | Path, column: str = 'heave_m') -> MeasuredRecord:
             raise SeaError(msg)
     want = ['t_s', column] + [c for c in ('roll_deg', 'pitch_deg') if c in names]
     try:
-        data = np.loadtxt(p, delimiter=',', skiprows=1, usecols=[names.index(c) for c in want], ndmin=2)
+        data = np.loadtxt(
+            p, delimiter=',', skiprows=1, usecols=[names.index(c) for c in want], ndmin=2
+        )
     except ValueError as exc:
         msg = f'record_csv {str(p)!r}: unparsable data ({exc})'
         raise SeaError(msg) from None
@@ -344,7 +412,10 @@ def load_record(path: str | Path, column: str = 'heave_m') -> MeasuredRecord:
     t = data[:, 0]
     bad = np.flatnonzero(np.diff(t) <= 0.0)
     if bad.size:
-        msg = f'record_csv {str(p)!r}: t_s not strictly increasing at line {bad[0] + 3} ({t[bad[0]]} -> {t[bad[0] + 1]})'
+        msg = (
+            f'record_csv {str(p)!r}: t_s not strictly increasing at line {bad[0] + 3} '
+            f'({t[bad[0]]} -> {t[bad[0] + 1]})'
+        )
         raise SeaError(msg)
     cols = dict(zip(want, data.T))
     roll = np.radians(cols['roll_deg']) if 'roll_deg' in cols else None
@@ -364,8 +435,10 @@ class RecordInterpolator:
     def __init__(self, record: MeasuredRecord) -> None:
         self.record = record
         self.t0, self.t1 = float(record.t_s[0]), float(record.t_s[-1])
-        self._splines = [CubicSpline(record.t_s, v) if v is not None else None
-                         for v in (record.heave_m, record.roll_rad, record.pitch_rad)]
+        self._splines = [
+            CubicSpline(record.t_s, v) if v is not None else None
+            for v in (record.heave_m, record.roll_rad, record.pitch_rad)
+        ]
 
     def covers(self, t: ArrayLike) -> bool:
         """True if every record time in t lies inside [t0, t1]."""
@@ -392,8 +465,12 @@ class RecordInterpolator:
         return self._eval(t, 1)
 
 
-def resample(record: MeasuredRecord, rate_hz: float, start_s: float | None = None,
-             duration_s: float | None = None) -> MeasuredRecord:
+def resample(
+    record: MeasuredRecord,
+    rate_hz: float,
+    start_s: float | None = None,
+    duration_s: float | None = None,
+) -> MeasuredRecord:
     """Resample a record onto a uniform grid t = start + i/rate by cubic-spline interpolation.
 
     Args:
@@ -414,5 +491,9 @@ def resample(record: MeasuredRecord, rate_hz: float, start_s: float | None = Non
         msg = f'resample span {t0}..{t[-1]} s is outside the record [{interp.t0}, {interp.t1}] s'
         raise SeaError(msg)
     v = interp.values(t)
-    return MeasuredRecord(t, v[:, 0], v[:, 1] if record.roll_rad is not None else None,
-                          v[:, 2] if record.pitch_rad is not None else None)
+    return MeasuredRecord(
+        t,
+        v[:, 0],
+        v[:, 1] if record.roll_rad is not None else None,
+        v[:, 2] if record.pitch_rad is not None else None,
+    )

@@ -20,6 +20,7 @@ the 250 Hz physics grid (h = 4 ms) 3·10⁻⁶·A at the 0.2 Hz wave peak and 8�
 below the sensor noise. Before the first true sample (t_k − d < its time) that sample is held:
 the deck stood still at its start pose.
 """
+
 from __future__ import annotations
 
 import math
@@ -51,13 +52,24 @@ class SensorConfig:
 
     noise_heave_m: float = param(0.005, 0.0, 1.0, 'm', 'white-noise std of heave')
     noise_angle_deg: float = param(0.02, 0.0, 5.0, 'deg', 'white-noise std of roll and pitch')
-    interference_amp_heave_m: float = param(0.01, 0.0, 1.0, 'm', 'heave amplitude of each interference tone')
-    interference_amp_angle_deg: float = param(0.05, 0.0, 5.0, 'deg', 'roll/pitch amplitude of each interference tone')
-    interference_freqs_hz: tuple[float, ...] = param((0.9, 1.7, 3.3), 0.5, 100.0, 'Hz',
-                                                     'interference tones (engine/structural vibration)')
+    interference_amp_heave_m: float = param(
+        0.01, 0.0, 1.0, 'm', 'heave amplitude of each interference tone'
+    )
+    interference_amp_angle_deg: float = param(
+        0.05, 0.0, 5.0, 'deg', 'roll/pitch amplitude of each interference tone'
+    )
+    interference_freqs_hz: tuple[float, ...] = param(
+        (0.9, 1.7, 3.3), 0.5, 100.0, 'Hz', 'interference tones (engine/structural vibration)'
+    )
     bias_heave_m: float = param(0.0, -1.0, 1.0, 'm', 'constant heave bias')
     bias_angle_deg: float = param(0.0, -10.0, 10.0, 'deg', 'constant roll and pitch bias')
-    delay_s: float = param(0.01, 0.0, 1.0, 's', 'measurement delay (applied exactly: interpolated between true samples)')
+    delay_s: float = param(
+        0.01,
+        0.0,
+        1.0,
+        's',
+        'measurement delay (applied exactly: interpolated between true samples)',
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -80,7 +92,9 @@ class MotionSensor:
             :meth:`record`, each one only if :meth:`wants` it.
     """
 
-    def __init__(self, cfg: SensorConfig, dt_s: float, seed: int, truth_dt_s: float | None = None) -> None:
+    def __init__(
+        self, cfg: SensorConfig, dt_s: float, seed: int, truth_dt_s: float | None = None
+    ) -> None:
         if not (dt_s > 0.0 and math.isfinite(dt_s)):
             msg = f'dt_s: {dt_s!r} must be a finite number > 0 s'
             raise SensorError(msg)
@@ -99,15 +113,24 @@ class MotionSensor:
                 raise SensorError(msg)
         self.cfg, self.dt_s, self.seed = cfg, float(dt_s), seed
         self.truth_dt_s, self.per_tick = h, per_tick
-        lag = cfg.delay_s / h                       # d/h = q + r
+        lag = cfg.delay_s / h  # d/h = q + r
         q = int(math.floor(lag + 1e-9))
         r = lag - q
         self._q, self._r = q, (0.0 if abs(r) < 1e-9 else r)
         deg = math.radians(1.0)
-        self._sigma = np.array([cfg.noise_heave_m, cfg.noise_angle_deg * deg, cfg.noise_angle_deg * deg])
-        self._amp = np.array([cfg.interference_amp_heave_m, cfg.interference_amp_angle_deg * deg,
-                              cfg.interference_amp_angle_deg * deg])
-        self._bias = np.array([cfg.bias_heave_m, cfg.bias_angle_deg * deg, cfg.bias_angle_deg * deg])
+        self._sigma = np.array(
+            [cfg.noise_heave_m, cfg.noise_angle_deg * deg, cfg.noise_angle_deg * deg]
+        )
+        self._amp = np.array(
+            [
+                cfg.interference_amp_heave_m,
+                cfg.interference_amp_angle_deg * deg,
+                cfg.interference_amp_angle_deg * deg,
+            ]
+        )
+        self._bias = np.array(
+            [cfg.bias_heave_m, cfg.bias_angle_deg * deg, cfg.bias_angle_deg * deg]
+        )
         self._freqs = np.asarray(cfg.interference_freqs_hz, dtype=float)
         self.reset()
 
@@ -115,7 +138,7 @@ class MotionSensor:
         """Empty the delay line and restart the random sequences from the seed."""
         self._rng = np.random.default_rng(self.seed)
         self._phases = self._rng.uniform(0.0, 2.0 * math.pi, (3, self._freqs.size))
-        self._samples: dict[int, np.ndarray] = {}   # grid index -> true sample (only wanted ones)
+        self._samples: dict[int, np.ndarray] = {}  # grid index -> true sample (only wanted ones)
         self._first: tuple[int, np.ndarray] | None = None
 
     @property
@@ -129,7 +152,9 @@ class MotionSensor:
     def wants(self, t_s: float) -> bool:
         """True if the true sample at grid time ``t_s`` is read by some tick's measurement."""
         n = self._index(t_s)
-        return (n + self._q) % self.per_tick == 0 or (self._r > 0.0 and (n + self._q + 1) % self.per_tick == 0)
+        return (n + self._q) % self.per_tick == 0 or (
+            self._r > 0.0 and (n + self._q + 1) % self.per_tick == 0
+        )
 
     def record(self, t_s: float, true_hrp: ArrayLike) -> None:
         """A true sample (3,) [m, rad, rad] at grid time ``t_s``; kept only if :meth:`wants` it (or the first)."""
@@ -142,7 +167,7 @@ class MotionSensor:
     def _sample(self, n: int) -> np.ndarray:
         assert self._first is not None
         if n <= self._first[0]:
-            return self._first[1]                 # before the first sample: it is held
+            return self._first[1]  # before the first sample: it is held
         x = self._samples.get(n)
         if x is None:
             msg = f'true sample at t = {n * self.truth_dt_s:.6f} s was wanted but never recorded'
@@ -166,7 +191,7 @@ class MotionSensor:
     def interference(self, t_s: ArrayLike) -> np.ndarray:
         """Interference [m, rad, rad] at times t_s, shape t.shape + (3,)."""
         t = np.asarray(t_s, dtype=float)
-        ph = 2.0 * math.pi * t[..., None, None] * self._freqs + self._phases       # (..., 3, m)
+        ph = 2.0 * math.pi * t[..., None, None] * self._freqs + self._phases  # (..., 3, m)
         return self._amp * np.sin(ph).sum(axis=-1)
 
     def measure(self, t_s: float, true_hrp: ArrayLike) -> np.ndarray:

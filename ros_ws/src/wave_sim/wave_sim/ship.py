@@ -41,6 +41,7 @@ at record time record_start_s + t; the vessel RAOs are NOT applied to a record (
 already a motion, not a wave input), in either mode. Past either end of the record the end value
 is held (zero rate); ``duration_s`` and ``covers(t)`` let a caller stop or warn.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,10 +53,17 @@ from numpy.typing import ArrayLike
 from scipy.integrate import cumulative_trapezoid
 from scipy.signal import welch
 
-from wavecomp_common.config import ConfigError, param, validate
-from wave_sim.sea import (MeasuredRecord, RecordInterpolator, SeaConfig, SeaError, WaveField, load_record,
-                          resolved_hs_tp)
+from wave_sim.sea import (
+    MeasuredRecord,
+    RecordInterpolator,
+    SeaConfig,
+    SeaError,
+    WaveField,
+    load_record,
+    resolved_hs_tp,
+)
 from wave_sim.spectra import G, pierson_moskowitz
+from wavecomp_common.config import ConfigError, param, validate
 
 KNOT_MPS = 1852.0 / 3600.0  #: one knot [m/s]
 
@@ -68,10 +76,19 @@ class ShipError(ConfigError):
 class ShipConfig:
     """Deck motion model and the default vessel (a ~30 m patrol boat, see docs/sea_and_ship.md)."""
 
-    mode: str = param('vessel', doc='vessel: linear RAO response; direct: deck follows the surface (wave platform)',
-                      choices=('vessel', 'direct'))
+    mode: str = param(
+        'vessel',
+        doc='vessel: linear RAO response; direct: deck follows the surface (wave platform)',
+        choices=('vessel', 'direct'),
+    )
     speed_kn: float = param(8.0, 0.0, 40.0, 'kn', 'ship speed through the water')
-    heading_deg: float = param(150.0, -360.0, 360.0, 'deg', 'heading relative to the waves: 180 head, 90 beam, 0 following seas')
+    heading_deg: float = param(
+        150.0,
+        -360.0,
+        360.0,
+        'deg',
+        'heading relative to the waves: 180 head, 90 beam, 0 following seas',
+    )
     length_m: float = param(30.0, 1.0, 400.0, 'm', 'waterline length (hull averaging)')
     beam_m: float = param(7.0, 0.5, 80.0, 'm', 'waterline beam (hull averaging)')
     heave_period_s: float = param(3.2, 0.5, 30.0, 's', 'heave natural period')
@@ -80,8 +97,13 @@ class ShipConfig:
     roll_damping: float = param(0.10, 0.01, 2.0, '', 'roll damping ratio (incl. bilge keels)')
     pitch_period_s: float = param(3.4, 0.5, 30.0, 's', 'pitch natural period')
     pitch_damping: float = param(0.25, 0.01, 2.0, '', 'pitch damping ratio')
-    hull_averaging: bool = param(True, doc='vessel mode: average the wave over the L x B waterplane (sinc factors)')
-    direct_footprint: bool = param(False, doc='direct mode: roll/pitch from the least-squares plane over L x B instead of the point slope')
+    hull_averaging: bool = param(
+        True, doc='vessel mode: average the wave over the L x B waterplane (sinc factors)'
+    )
+    direct_footprint: bool = param(
+        False,
+        doc='direct mode: roll/pitch from the least-squares plane over L x B instead of the point slope',
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -163,7 +185,9 @@ class DeckMotionModel:
     Shapes: scalar t → (3,); t of shape s → s + (3,). ``elevation(t)`` has the shape of t.
     """
 
-    def __init__(self, sea: SeaConfig, ship: ShipConfig, seed: int, field: WaveField | None = None) -> None:
+    def __init__(
+        self, sea: SeaConfig, ship: ShipConfig, seed: int, field: WaveField | None = None
+    ) -> None:
         self.sea, self.ship, self.seed = sea, ship, seed
         self.heading_rad = math.radians(sea.direction_deg + ship.heading_deg)
         self.record: MeasuredRecord | None = None
@@ -175,16 +199,18 @@ class DeckMotionModel:
             self.record = load_record(sea.record_csv, sea.record_column)
             self._interp = RecordInterpolator(self.record)
             if not (self._interp.t0 <= sea.record_start_s < self._interp.t1):
-                msg = (f'record_start_s: {sea.record_start_s!r} is outside the record '
-                       f'[{self._interp.t0}, {self._interp.t1}) s of {sea.record_csv!r}')
+                msg = (
+                    f'record_start_s: {sea.record_start_s!r} is outside the record '
+                    f'[{self._interp.t0}, {self._interp.t1}) s of {sea.record_csv!r}'
+                )
                 raise SeaError(msg)
             return
         f = field if field is not None else WaveField.from_config(sea, seed)
         self.field = f
-        mu = self.heading_rad - f.directions                     # heading relative to each component
+        mu = self.heading_rad - f.directions  # heading relative to each component
         k, a, u = f.wavenumbers, f.amplitudes, ship.speed_mps
-        self.kx, self.ky = k * np.cos(mu), -k * np.sin(mu)      # body-axis wavenumbers [rad/m]
-        self.encounter_omegas = f.omegas - u * self.kx           # ω_e = ω − kU cos μ [rad/s]
+        self.kx, self.ky = k * np.cos(mu), -k * np.sin(mu)  # body-axis wavenumbers [rad/m]
+        self.encounter_omegas = f.omegas - u * self.kx  # ω_e = ω − kU cos μ [rad/s]
         self._phases = f.phases
         if ship.mode == 'direct':
             # elevation, body slope x, body slope y at the moving reference point
@@ -218,9 +244,13 @@ class DeckMotionModel:
     def raos(self) -> np.ndarray:
         """Second-order RAOs H(ω_e,i), shape (n, 3) complex, columns heave, roll, pitch."""
         sh, w = self.ship, self.encounter_omegas
-        return np.column_stack([second_order_rao(w, sh.heave_period_s, sh.heave_damping),
-                                second_order_rao(w, sh.roll_period_s, sh.roll_damping),
-                                second_order_rao(w, sh.pitch_period_s, sh.pitch_damping)])
+        return np.column_stack(
+            [
+                second_order_rao(w, sh.heave_period_s, sh.heave_damping),
+                second_order_rao(w, sh.roll_period_s, sh.roll_damping),
+                second_order_rao(w, sh.pitch_period_s, sh.pitch_damping),
+            ]
+        )
 
     def component_response(self) -> np.ndarray:
         """Vessel-mode complex response amplitudes per component, shape (n, 3): RAO × excitation.
@@ -235,8 +265,8 @@ class DeckMotionModel:
         out = np.empty((t.size, coef.shape[1]))
         step = max(1, _CHUNK // max(coef.shape[0], 1))
         for i in range(0, t.size, step):
-            e = np.exp(1j * (np.outer(t[i:i + step], self.encounter_omegas) + self._phases))
-            out[i:i + step] = (e @ coef).real
+            e = np.exp(1j * (np.outer(t[i : i + step], self.encounter_omegas) + self._phases))
+            out[i : i + step] = (e @ coef).real
         return out
 
     def _evaluate(self, t: ArrayLike, rates: bool) -> np.ndarray:
@@ -300,7 +330,9 @@ class DeckMotionModel:
         return self._interp.t1 - self.sea.record_start_s
 
     # ------------------------------------------------------------------ dominant frequency
-    def _response_gain(self, omega: np.ndarray, omega_e: np.ndarray, kx: np.ndarray, ky: np.ndarray) -> np.ndarray:
+    def _response_gain(
+        self, omega: np.ndarray, omega_e: np.ndarray, kx: np.ndarray, ky: np.ndarray
+    ) -> np.ndarray:
         """|heave response / wave amplitude|² on a frequency grid (mean wave direction)."""
         if self.ship.mode == 'direct':
             return np.ones_like(omega)

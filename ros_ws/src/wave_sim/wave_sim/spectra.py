@@ -23,6 +23,7 @@ with A = 0.78 is 3.12 (the paper's value); with 3.11 m0 is 16·0.78/(4·3.11) = 
 the peak period follows from Hs: Tp = 2π (Hs²/(0.8·3.11))^(1/4) ≈ 5.00 √Hs s
 (:func:`ittc_single_tp`).
 """
+
 from __future__ import annotations
 
 import math
@@ -116,8 +117,14 @@ def pierson_moskowitz(omega: ArrayLike, hs_m: float, tp_s: float) -> np.ndarray:
     return _pm_shape(omega, 5.0 / 16.0 * hs_m**2 * wp**4, 1.25 * wp**4)
 
 
-def jonswap(omega: ArrayLike, hs_m: float, tp_s: float, gamma: float = 3.3,
-            sigma_a: float = 0.07, sigma_b: float = 0.09) -> np.ndarray:
+def jonswap(
+    omega: ArrayLike,
+    hs_m: float,
+    tp_s: float,
+    gamma: float = 3.3,
+    sigma_a: float = 0.07,
+    sigma_b: float = 0.09,
+) -> np.ndarray:
     """JONSWAP spectrum with the DNV-RP-C205 normalisation A_γ = 1 − 0.287 ln γ.
 
         S(ω) = A_γ · S_PM(ω) · γ^exp(−(ω−ωp)²/(2σ²ωp²)),  σ = σa (ω ≤ ωp), σb (ω > ωp)
@@ -172,8 +179,15 @@ def hs_from_spectrum(omega: ArrayLike, s: ArrayLike) -> float:
 SPECTRA = ('ittc_single', 'ittc_two', 'pierson_moskowitz', 'jonswap')
 
 
-def spectrum(name: str, omega: ArrayLike, hs_m: float, tp_s: float, gamma: float = 3.3,
-             sigma_a: float = 0.07, sigma_b: float = 0.09) -> np.ndarray:
+def spectrum(
+    name: str,
+    omega: ArrayLike,
+    hs_m: float,
+    tp_s: float,
+    gamma: float = 3.3,
+    sigma_a: float = 0.07,
+    sigma_b: float = 0.09,
+) -> np.ndarray:
     """Evaluate spectrum ``name`` (one of :data:`SPECTRA`) with Hs [m] and peak period Tp [s].
 
     ``tp_s`` is always the peak period: ittc_single ignores it (its Tp follows from Hs), ittc_two

@@ -14,6 +14,7 @@ steps it once per physics step, the oracle predictor (simulation only) runs a re
 to read the deck the platform will realise. :class:`HeaveStep` is the target of the step
 scenario (the paper's Fig. 10).
 """
+
 from __future__ import annotations
 
 import math
@@ -39,7 +40,9 @@ class WavePlatformLimits:
     angle_max_deg: float = param(20.0, 0.1, 60.0, 'deg', 'pitch and roll travel ±')
     heave_speed_max_mps: float = param(0.5, 0.01, 10.0, 'm/s', 'moving (heave) speed limit')
     angle_rate_max_dps: float = param(20.0, 0.1, 360.0, 'deg/s', 'rotary (pitch/roll) speed limit')
-    wave_height_max_m: float = param(2.5, 0.01, 20.0, 'm', 'largest wave height the platform is rated for')
+    wave_height_max_m: float = param(
+        2.5, 0.01, 20.0, 'm', 'largest wave height the platform is rated for'
+    )
 
     def __post_init__(self) -> None:
         try:
@@ -128,7 +131,7 @@ class WavePlatformReference:
         ds: list[list[float]] = []
         n_rate = [0, 0, 0]
         last_rate = False
-        for g0, g1, g2 in goal:                      # scalar floats: ~1 us per step (numpy: ~40)
+        for g0, g1, g2 in goal:  # scalar floats: ~1 us per step (numpy: ~40)
             d0, d1, d2 = g0 - x0, g1 - x1, g2 - x2
             c0, c1, c2 = abs(d0) > s0, abs(d1) > s1, abs(d2) > s2
             if c0:

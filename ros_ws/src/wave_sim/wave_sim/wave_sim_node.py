@@ -16,6 +16,7 @@ the one or two substeps the interpolation needs are read from PyBullet, see
 (:func:`wave_sim.actuator.applied_delay_s`, e.g. 0.15 s → 38 × 4 ms = 0.152 s). The controller's
 lead time uses these applied values (``wave_bringup.graph.lead_time_parts``).
 """
+
 from __future__ import annotations
 
 import time
@@ -60,17 +61,35 @@ class SimConfig:
     mode: str = param('lockstep', choices=('lockstep', 'realtime'), doc='time model (DESIGN.md §5)')
     control_rate_hz: float = param(50.0, 1.0, 500.0, 'Hz', 'sensor/command tick rate')
     duration_s: float = param(120.0, 0.0, 86400.0, 's', 'sim time to run (0 = until stopped)')
-    seed: int = param(1, 0, 2**31 - 1, '', 'seed of the sea, the sensor noise and everything random')
-    deadline_timeout_s: float = param(2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command')
-    start_min_readers: int = param(0, 0, 100, '',
-                                   'lockstep: ~/start is refused until /deck/pose_measured has this many matched '
-                                   'readers and /stewart/leg_command a matched writer (0 = no check)')
-    first_tick_timeout_s: float = param(10.0, 0.001, 600.0, 's',
-                                        'lockstep: wall time to wait for the command of tick 0 (every node\'s first '
-                                        'callbacks are slow; at least deadline_timeout_s)')
+    seed: int = param(
+        1, 0, 2**31 - 1, '', 'seed of the sea, the sensor noise and everything random'
+    )
+    deadline_timeout_s: float = param(
+        2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command'
+    )
+    start_min_readers: int = param(
+        0,
+        0,
+        100,
+        '',
+        'lockstep: ~/start is refused until /deck/pose_measured has this many matched '
+        'readers and /stewart/leg_command a matched writer (0 = no check)',
+    )
+    first_tick_timeout_s: float = param(
+        10.0,
+        0.001,
+        600.0,
+        's',
+        'lockstep: wall time to wait for the command of tick 0 (every node\'s first '
+        'callbacks are slow; at least deadline_timeout_s)',
+    )
     autostart: bool = param(False, doc='start ticking at once instead of waiting for ~/start')
-    scenario: str = param('sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step test")
-    step_height_m: float = param(0.5, -1.5, 1.5, 'm', 'step scenario: heave step of the wave platform')
+    scenario: str = param(
+        'sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step test"
+    )
+    step_height_m: float = param(
+        0.5, -1.5, 1.5, 'm', 'step scenario: heave step of the wave platform'
+    )
     step_time_s: float = param(5.0, 0.0, 3600.0, 's', 'step scenario: time of the step')
     diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'sim-time period of /diagnostics')
 
@@ -103,31 +122,45 @@ class WaveSimNode(Node):
         dt_ctrl = self.sim.control_dt_ns / NS
         self.substeps = max(1, int(round(self.world_cfg.physics_hz * dt_ctrl)))
         if abs(self.substeps / self.world_cfg.physics_hz - dt_ctrl) > 1e-9:
-            msg = (f'world.physics_hz ({self.world_cfg.physics_hz}) must be an integer multiple of '
-                   f'sim.control_rate_hz ({self.sim.control_rate_hz})')
+            msg = (
+                f'world.physics_hz ({self.world_cfg.physics_hz}) must be an integer multiple of '
+                f'sim.control_rate_hz ({self.sim.control_rate_hz})'
+            )
             raise SimError(msg)
         self.physics_dt = 1.0 / self.world_cfg.physics_hz
 
         self.model = DeckMotionModel(self.sea, self.ship, self.sim.seed)
         self.step_target = HeaveStep(self.sim.step_height_m, self.sim.step_time_s)
-        self.sensor = MotionSensor(self.sensor_cfg, dt_ctrl, self.sim.seed + 1, truth_dt_s=self.physics_dt)
+        self.sensor = MotionSensor(
+            self.sensor_cfg, dt_ctrl, self.sim.seed + 1, truth_dt_s=self.physics_dt
+        )
         deg = np.radians(1.0)
-        sigma = np.array([self.sensor_cfg.noise_heave_m, self.sensor_cfg.noise_angle_deg * deg,
-                          self.sensor_cfg.noise_angle_deg * deg])
+        sigma = np.array(
+            [
+                self.sensor_cfg.noise_heave_m,
+                self.sensor_cfg.noise_angle_deg * deg,
+                self.sensor_cfg.noise_angle_deg * deg,
+            ]
+        )
         self._frozen_xy_yaw: tuple[np.ndarray, float] | None = None
-        self.faults = (SensorFaults(self.fault_cfg, dt_ctrl, sigma, self.sim.seed)
-                       if self.fault_cfg.sensor_active else None)
-        self.dropout_pending = False            # lockstep: this tick published no measurement
+        self.faults = (
+            SensorFaults(self.fault_cfg, dt_ctrl, sigma, self.sim.seed)
+            if self.fault_cfg.sensor_active
+            else None
+        )
+        self.dropout_pending = False  # lockstep: this tick published no measurement
         self.dropout_ticks = 0
-        self.dropout_commands = 0               # commands taken while the measurement was missing
-        self.last_cmd_ns: int | None = None     # stamp of the last accepted command
+        self.dropout_commands = 0  # commands taken while the measurement was missing
+        self.last_cmd_ns: int | None = None  # stamp of the last accepted command
         self.platform_ref = WavePlatformReference(self.limits, self.physics_dt)
         self.neutral_lengths = inverse_kinematics(self.geometry, self.geometry.neutral_pose)
         self.world = SimWorld(self.world_cfg, self.geometry)
         deck0 = self._deck_target(0.0)
         self.platform_ref.reset(deck0)
         self.world.reset(deck0, self.geometry.neutral_pose)
-        self.actuators = LegActuators(self.actuator_cfg, self.geometry, self.physics_dt, self.neutral_lengths)
+        self.actuators = LegActuators(
+            self.actuator_cfg, self.geometry, self.physics_dt, self.neutral_lengths
+        )
         self.last_cmd = (self.neutral_lengths.copy(), np.zeros(6))
 
         self.pub_clock = self.create_publisher(Clock, c.CLOCK, c.CLOCK_QOS)
@@ -145,22 +178,25 @@ class WaveSimNode(Node):
         self.tick = 0
         self.running = False
         self.finished = False
-        self.awaiting_ns: int | None = None   # stamp of the tick a command should answer
-        self.fresh_command = False              # realtime: the current tick was answered
-        self.tick_wall = 0.0                    # wall time the current tick was published
+        self.awaiting_ns: int | None = None  # stamp of the tick a command should answer
+        self.fresh_command = False  # realtime: the current tick was answered
+        self.tick_wall = 0.0  # wall time the current tick was published
         self.misses = 0
-        self.latency = LatencyHistogram()       # per-tick sensor -> command latency (bounded memory)
+        self.latency = LatencyHistogram()  # per-tick sensor -> command latency (bounded memory)
         self.published = {name: 0 for name in ('clock', 'sensors')}
         self.next_diag_ns = 0
         self.wall_start = 0.0
         if self.sim.mode == 'lockstep':
-            self._timer = self.create_timer(min(0.01, self.sim.deadline_timeout_s / 4), self._check_deadline)
+            self._timer = self.create_timer(
+                min(0.01, self.sim.deadline_timeout_s / 4), self._check_deadline
+            )
         else:
             self._timer = self.create_timer(dt_ctrl, self._realtime_tick)
         self.get_logger().info(
             f'wave_sim ready: {self.sim.mode}, {self.sim.control_rate_hz:g} Hz control, '
             f'{self.world_cfg.physics_hz:g} Hz physics, sea {self.sea.preset}/{self.sea.spectrum}, '
-            f'ship {self.ship.mode}, seed {self.sim.seed}, duration {self.sim.duration_s:g} s')
+            f'ship {self.ship.mode}, seed {self.sim.seed}, duration {self.sim.duration_s:g} s'
+        )
         self.get_logger().info(self.delays_text())
         if self.sim.autostart:
             self.start()
@@ -168,12 +204,16 @@ class WaveSimNode(Node):
     def delays_text(self) -> str:
         """The delays as applied, against the configured ones (logged once at start)."""
         a_cfg, a = self.actuator_cfg.delay_s, self.actuators.effective_delay_s
-        a_text = (f'actuator delay {a_cfg:g} s applied as {self.actuators.delay_steps} physics steps of '
-                  f'{self.physics_dt * 1e3:g} ms = {a:.6g} s')
+        a_text = (
+            f'actuator delay {a_cfg:g} s applied as {self.actuators.delay_steps} physics steps of '
+            f'{self.physics_dt * 1e3:g} ms = {a:.6g} s'
+        )
         if abs(a - a_cfg) > 1e-12:
             a_text += f' (rounded by {(a - a_cfg) * 1e3:+.3g} ms)'
-        return (f'delays: sensor delay {self.sensor.effective_delay_s:g} s applied exactly (the true deck '
-                f'interpolated between {self.world_cfg.physics_hz:g} Hz physics samples); {a_text}')
+        return (
+            f'delays: sensor delay {self.sensor.effective_delay_s:g} s applied exactly (the true deck '
+            f'interpolated between {self.world_cfg.physics_hz:g} Hz physics samples); {a_text}'
+        )
 
     # ---- time and run control ------------------------------------------------------------
     @property
@@ -214,7 +254,9 @@ class WaveSimNode(Node):
             resp.success, resp.message = False, why
             return resp
         resp.success = self.start()
-        resp.message = 'started' if resp.success else ('finished' if self.finished else 'already running')
+        resp.message = (
+            'started' if resp.success else ('finished' if self.finished else 'already running')
+        )
         return resp
 
     def _deck_target(self, t_s: float | np.ndarray) -> np.ndarray:
@@ -251,7 +293,9 @@ class WaveSimNode(Node):
         self.pub_true.publish(self._pose(stamp, deck_pos, deck_quat))
         if self.faults is None:
             mq = quat_from_rpy(meas[1], meas[2], rpy[2])
-            self.pub_meas.publish(self._pose(stamp, np.array([deck_pos[0], deck_pos[1], meas[0]]), mq))
+            self.pub_meas.publish(
+                self._pose(stamp, np.array([deck_pos[0], deck_pos[1], meas[0]]), mq)
+            )
         else:
             self._publish_faulty(meas, deck_pos, rpy[2])
         lengths, vels, forces = self.world.leg_states()
@@ -267,23 +311,32 @@ class WaveSimNode(Node):
             self._publish_diagnostics()
             self.next_diag_ns = t_ns + int(round(self.sim.diagnostics_period_s * NS))
         self.tick_wall = time.monotonic()
-        if self.faults is not None and self.faults.is_dropout(self.tick) and self.sim.mode == 'lockstep':
-            self.dropout_pending = True         # no command can answer this tick: step on (see faults.py)
+        if (
+            self.faults is not None
+            and self.faults.is_dropout(self.tick)
+            and self.sim.mode == 'lockstep'
+        ):
+            self.dropout_pending = True  # no command can answer this tick: step on (see faults.py)
             return
         self.awaiting_ns = t_ns
 
     def _publish_faulty(self, meas: np.ndarray, deck_pos: np.ndarray, yaw: float) -> None:
         """Publish /deck/pose_measured through the sensor faults (none, one or two messages)."""
         assert self.faults is not None
-        if self.faults.is_frozen(self.tick):          # a stuck sensor repeats its whole reading
+        if self.faults.is_frozen(self.tick):  # a stuck sensor repeats its whole reading
             if self._frozen_xy_yaw is None:
                 self._frozen_xy_yaw = (deck_pos.copy(), yaw)
             deck_pos, yaw = self._frozen_xy_yaw
         for k, y in self.faults.apply(self.tick, meas):
             # a non-finite reading has a non-finite orientation too (math.cos(inf) would raise)
             mq = quat_from_rpy(y[1], y[2], yaw) if np.all(np.isfinite(y)) else np.full(4, y[1])
-            self.pub_meas.publish(self._pose(ns_to_stamp(k * self.sim.control_dt_ns),
-                                             np.array([deck_pos[0], deck_pos[1], y[0]]), mq))
+            self.pub_meas.publish(
+                self._pose(
+                    ns_to_stamp(k * self.sim.control_dt_ns),
+                    np.array([deck_pos[0], deck_pos[1], y[0]]),
+                    mq,
+                )
+            )
 
     @staticmethod
     def _pose(stamp: object, pos: np.ndarray, quat: np.ndarray) -> PoseStamped:
@@ -297,12 +350,18 @@ class WaveSimNode(Node):
     # ---- commands and stepping ------------------------------------------------------------
     def _valid_command(self, msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray] | None:
         if list(msg.joint_names) != list(c.LEG_NAMES) or len(msg.points) != 1:
-            self.rejections.reject('malformed', f'joint_names={list(msg.joint_names)}, points={len(msg.points)}')
+            self.rejections.reject(
+                'malformed', f'joint_names={list(msg.joint_names)}, points={len(msg.points)}'
+            )
             return None
         pt = msg.points[0]
         pos = np.asarray(pt.positions, dtype=float)
         vel = np.asarray(pt.velocities, dtype=float) if len(pt.velocities) else np.zeros(6)
-        if pos.shape != (6,) or vel.shape != (6,) or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+        if (
+            pos.shape != (6,)
+            or vel.shape != (6,)
+            or not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)))
+        ):
             self.rejections.reject('invalid_values', f'positions={pos.tolist()}')
             return None
         return pos, vel
@@ -320,13 +379,22 @@ class WaveSimNode(Node):
             elif cmd is not None:
                 self.last_cmd = cmd  # late answer to an older tick: still the newest command
             return
-        if self.dropout_pending and cmd is not None and stamp_ns <= self.t_ns and \
-                (self.last_cmd_ns is None or stamp_ns > self.last_cmd_ns):
-            self.last_cmd, self.last_cmd_ns = cmd, stamp_ns   # newest command: applied at the next step
+        if (
+            self.dropout_pending
+            and cmd is not None
+            and stamp_ns <= self.t_ns
+            and (self.last_cmd_ns is None or stamp_ns > self.last_cmd_ns)
+        ):
+            self.last_cmd, self.last_cmd_ns = (
+                cmd,
+                stamp_ns,
+            )  # newest command: applied at the next step
             self.dropout_commands += 1
             return
         if stamp_ns != self.awaiting_ns:
-            self.rejections.reject('stale_stamp', f'command for {stamp_ns} ns while at {self.awaiting_ns} ns')
+            self.rejections.reject(
+                'stale_stamp', f'command for {stamp_ns} ns while at {self.awaiting_ns} ns'
+            )
             return
         if cmd is not None:
             self.last_cmd = cmd
@@ -342,13 +410,21 @@ class WaveSimNode(Node):
             return
         # tick 0 gets a longer wait: the first callback of every node pays lazy imports and first
         # solves (seen > 2 s on a loaded machine), which says nothing about the steady state
-        timeout = self.sim.deadline_timeout_s if self.tick > 0 else \
-            max(self.sim.deadline_timeout_s, self.sim.first_tick_timeout_s)
-        if self.running and self.awaiting_ns is not None and time.monotonic() - self.tick_wall > timeout:
+        timeout = (
+            self.sim.deadline_timeout_s
+            if self.tick > 0
+            else max(self.sim.deadline_timeout_s, self.sim.first_tick_timeout_s)
+        )
+        if (
+            self.running
+            and self.awaiting_ns is not None
+            and time.monotonic() - self.tick_wall > timeout
+        ):
             self.misses += 1
             self.get_logger().warning(
                 f'deadline miss #{self.misses} at t={self.awaiting_ns / NS:.3f} s: no leg command within '
-                f'{timeout} s; holding the last command')
+                f'{timeout} s; holding the last command'
+            )
             self._advance()
 
     def _realtime_tick(self) -> None:
@@ -366,13 +442,13 @@ class WaveSimNode(Node):
         self.actuators.command(*self.last_cmd)
         t0 = self.t_ns / NS
         targets = self._deck_target(t0 + self.physics_dt * np.arange(1, self.substeps + 1))
-        hrp, hrp_vel = self.platform_ref.run(targets)       # = one step() per substep, bit for bit
+        hrp, hrp_vel = self.platform_ref.run(targets)  # = one step() per substep, bit for bit
         n0 = self.tick * self.substeps
         for i in range(self.substeps):
             self.world.set_deck_target(hrp[i], hrp_vel[i])
             self.world.set_leg_targets(*self.actuators.step())
             self.world.step(1)
-            t_i = (n0 + i + 1) * self.physics_dt           # the last substep is the next tick: read there
+            t_i = (n0 + i + 1) * self.physics_dt  # the last substep is the next tick: read there
             if i + 1 < self.substeps and self.sensor.wants(t_i):
                 self.sensor.record(t_i, self._true_deck()[3])
         self.tick += 1
@@ -387,20 +463,24 @@ class WaveSimNode(Node):
         self.get_logger().info(
             f'finished: {self.tick} ticks ({self.tick * self.sim.control_dt_ns / NS:.2f} s sim) in {wall:.2f} s wall, '
             f'real-time factor {self.tick * self.sim.control_dt_ns / NS / max(wall, 1e-9):.1f}, '
-            f'{self.misses} deadline misses')
+            f'{self.misses} deadline misses'
+        )
 
     # ---- diagnostics ----------------------------------------------------------------------
     def stats(self) -> dict[str, object]:
         """Counters of the run so far (also on /diagnostics)."""
         lat = self.latency
         out: dict[str, object] = {
-            'sim_time_s': self.t_ns / NS, 'ticks': self.tick, 'deadline_misses': self.misses,
+            'sim_time_s': self.t_ns / NS,
+            'ticks': self.tick,
+            'deadline_misses': self.misses,
             'commands_rejected': self.rejections.total,
             'incompatible_qos': self.qos_watch.incompatible_total,
             'latency_p50_ms': 1e3 * lat.percentile(50),
             'latency_p99_ms': 1e3 * lat.percentile(99),
             'latency_max_ms': 1e3 * lat.max_s,
-            'published_clock': self.published['clock'], 'published_sensor_ticks': self.published['sensors'],
+            'published_clock': self.published['clock'],
+            'published_sensor_ticks': self.published['sensors'],
         }
         out.update({f'leg_saturation_{k}': v for k, v in self.actuators.counts.items()})
         out.update({f'wave_platform_clip_{k}': v for k, v in self.platform_ref.counts.items()})

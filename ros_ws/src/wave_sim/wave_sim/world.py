@@ -33,6 +33,7 @@ hold, at most ``max_extrapolation_s``). Passive joints have their motors switche
 Frames: PyBullet world z is the ground; the contract frame ``world`` is the same with
 ``z_world = z_pybullet - deck_height_m`` (deck calm-water height at z = 0).
 """
+
 from __future__ import annotations
 
 import importlib
@@ -43,6 +44,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from stewart_controller.geometry import StewartGeometry
+from stewart_controller.kinematics import inverse_kinematics, top_points_in_deck
+from wavecomp_common.config import ConfigError, param, validate
 
 
 class _LazyModule:
@@ -60,10 +64,6 @@ class _LazyModule:
 
 p: Any = _LazyModule('pybullet')
 
-from stewart_controller.geometry import StewartGeometry
-from stewart_controller.kinematics import inverse_kinematics, top_points_in_deck
-from wavecomp_common.config import ConfigError, param, validate
-
 
 class WorldError(RuntimeError):
     """The PyBullet world is misconfigured, was used after close(), or its physics diverged."""
@@ -77,30 +77,67 @@ class WorldConfigError(ConfigError, WorldError):
 class WorldConfig:
     """Physics, solver, wave-platform and servo settings of :class:`SimWorld` (SI units)."""
 
-    physics_hz: float = param(250.0, 240.0, 2000.0, 'Hz', 'physics rate; the step 1/physics_hz is <= 1/240 s')
-    solver: str = param('dantzig', doc='constraint solver: dantzig = exact MLCP (default), si = sequential impulse',
-                        choices=('dantzig', 'si'))
-    solver_iterations: int = param(50, 1, 2000, '', 'sequential-impulse iterations (si solver; dantzig fallback)')
-    erp: float = param(0.2, 0.0, 1.0, '', 'error reduction per step of the loop-closure constraints (drift correction)')
-    constraint_max_force_n: float = param(1.0e7, 1.0e4, 1.0e9, 'N', 'force bound of each loop-closure row')
+    physics_hz: float = param(
+        250.0, 240.0, 2000.0, 'Hz', 'physics rate; the step 1/physics_hz is <= 1/240 s'
+    )
+    solver: str = param(
+        'dantzig',
+        doc='constraint solver: dantzig = exact MLCP (default), si = sequential impulse',
+        choices=('dantzig', 'si'),
+    )
+    solver_iterations: int = param(
+        50, 1, 2000, '', 'sequential-impulse iterations (si solver; dantzig fallback)'
+    )
+    erp: float = param(
+        0.2,
+        0.0,
+        1.0,
+        '',
+        'error reduction per step of the loop-closure constraints (drift correction)',
+    )
+    constraint_max_force_n: float = param(
+        1.0e7, 1.0e4, 1.0e9, 'N', 'force bound of each loop-closure row'
+    )
     gravity_mps2: float = param(9.81, 0.0, 20.0, 'm/s^2', 'gravity (along -z)')
     gui: bool = param(False, doc='open the PyBullet GUI instead of headless DIRECT')
-    deck_height_m: float = param(4.0, 0.5, 50.0, 'm', 'deck height above the ground plane at heave 0')
+    deck_height_m: float = param(
+        4.0, 0.5, 50.0, 'm', 'deck height above the ground plane at heave 0'
+    )
     deck_size_m: float = param(8.0, 1.0, 50.0, 'm', 'side of the square deck box')
-    deck_thickness_m: float = param(0.3, 0.05, 5.0, 'm', 'deck box thickness (below the deck plane z = 0)')
+    deck_thickness_m: float = param(
+        0.3, 0.05, 5.0, 'm', 'deck box thickness (below the deck plane z = 0)'
+    )
     deck_mass_kg: float = param(12000.0, 10.0, 1.0e6, 'kg', 'mass of the deck (roll link)')
     carriage_mass_kg: float = param(4000.0, 10.0, 1.0e6, 'kg', 'mass of the heave carriage')
-    cradle_mass_kg: float = param(1000.0, 10.0, 1.0e6, 'kg', 'mass of the pitch cradle (gimbal between pitch and roll)')
+    cradle_mass_kg: float = param(
+        1000.0, 10.0, 1.0e6, 'kg', 'mass of the pitch cradle (gimbal between pitch and roll)'
+    )
     heave_max_m: float = param(1.5, 0.01, 10.0, 'm', 'wave platform heave range +- (Table 1)')
-    tilt_max_deg: float = param(20.0, 0.1, 45.0, 'deg', 'wave platform roll and pitch range +- (Table 1)')
-    heave_speed_max_mps: float = param(0.5, 0.01, 10.0, 'm/s', 'wave platform heave speed limit (Table 1)')
-    tilt_rate_max_dps: float = param(20.0, 0.1, 360.0, 'deg/s', 'wave platform roll/pitch rate limit (Table 1)')
+    tilt_max_deg: float = param(
+        20.0, 0.1, 45.0, 'deg', 'wave platform roll and pitch range +- (Table 1)'
+    )
+    heave_speed_max_mps: float = param(
+        0.5, 0.01, 10.0, 'm/s', 'wave platform heave speed limit (Table 1)'
+    )
+    tilt_rate_max_dps: float = param(
+        20.0, 0.1, 360.0, 'deg/s', 'wave platform roll/pitch rate limit (Table 1)'
+    )
     heave_force_max_n: float = param(2.0e6, 1.0e3, 1.0e9, 'N', 'heave actuator force limit')
-    tilt_torque_max_nm: float = param(5.0e6, 1.0e3, 1.0e9, 'N*m', 'roll and pitch actuator torque limit')
-    deck_servo_bandwidth_rad_s: float = param(60.0, 1.0, 2000.0, 'rad/s', 'wave platform position-loop bandwidth')
-    leg_servo_bandwidth_rad_s: float = param(50.0, 1.0, 2000.0, 'rad/s', 'leg position-loop bandwidth')
-    max_extrapolation_s: float = param(0.1, 0.0, 10.0, 's', 'hold targets after this long without a new command')
-    payload_size_m: float = param(1.6, 0.1, 20.0, 'm', 'side of the square payload box under the pad')
+    tilt_torque_max_nm: float = param(
+        5.0e6, 1.0e3, 1.0e9, 'N*m', 'roll and pitch actuator torque limit'
+    )
+    deck_servo_bandwidth_rad_s: float = param(
+        60.0, 1.0, 2000.0, 'rad/s', 'wave platform position-loop bandwidth'
+    )
+    leg_servo_bandwidth_rad_s: float = param(
+        50.0, 1.0, 2000.0, 'rad/s', 'leg position-loop bandwidth'
+    )
+    max_extrapolation_s: float = param(
+        0.1, 0.0, 10.0, 's', 'hold targets after this long without a new command'
+    )
+    payload_size_m: float = param(
+        1.6, 0.1, 20.0, 'm', 'side of the square payload box under the pad'
+    )
     payload_height_m: float = param(0.4, 0.01, 5.0, 'm', 'height of the payload box under the pad')
 
     def __post_init__(self) -> None:
@@ -110,8 +147,10 @@ class WorldConfig:
             raise WorldConfigError(f'invalid WorldConfig: {exc}') from None
         for name in ('deck_servo_bandwidth_rad_s', 'leg_servo_bandwidth_rad_s'):
             if getattr(self, name) / self.physics_hz > 1.0:
-                msg = (f'invalid WorldConfig: {name} ({getattr(self, name)}) must be <= physics_hz '
-                       f'({self.physics_hz}); the discrete servo gain is bandwidth / physics_hz <= 1')
+                msg = (
+                    f'invalid WorldConfig: {name} ({getattr(self, name)}) must be <= physics_hz '
+                    f'({self.physics_hz}); the discrete servo gain is bandwidth / physics_hz <= 1'
+                )
                 raise WorldConfigError(msg)
 
     @property
@@ -191,18 +230,39 @@ class SimWorld:
         cfg, c = self.cfg, self._cid
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0.0, 0.0, -cfg.gravity_mps2, physicsClientId=c)
-        solver = p.CONSTRAINT_SOLVER_LCP_DANTZIG if cfg.solver == 'dantzig' else p.CONSTRAINT_SOLVER_LCP_SI
-        p.setPhysicsEngineParameter(fixedTimeStep=self._dt, numSubSteps=0,
-                                    numSolverIterations=cfg.solver_iterations, erp=cfg.erp,
-                                    constraintSolverType=solver, physicsClientId=c)
+        solver = (
+            p.CONSTRAINT_SOLVER_LCP_DANTZIG
+            if cfg.solver == 'dantzig'
+            else p.CONSTRAINT_SOLVER_LCP_SI
+        )
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=self._dt,
+            numSubSteps=0,
+            numSolverIterations=cfg.solver_iterations,
+            erp=cfg.erp,
+            constraintSolverType=solver,
+            physicsClientId=c,
+        )
         if cfg.gui:
             p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
-            p.resetDebugVisualizerCamera(12.0, 35.0, -28.0, [0.0, 0.0, cfg.deck_height_m + 1.5], physicsClientId=c)
+            p.resetDebugVisualizerCamera(
+                12.0, 35.0, -28.0, [0.0, 0.0, cfg.deck_height_m + 1.5], physicsClientId=c
+            )
 
-    def _visual(self, shape: int, rgba: tuple[float, ...], pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                **kw: object) -> int:
-        return p.createVisualShape(shape, rgbaColor=list(rgba), visualFramePosition=list(pos),
-                                   physicsClientId=self._cid, **kw)
+    def _visual(
+        self,
+        shape: int,
+        rgba: tuple[float, ...],
+        pos: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        **kw: object,
+    ) -> int:
+        return p.createVisualShape(
+            shape,
+            rgbaColor=list(rgba),
+            visualFramePosition=list(pos),
+            physicsClientId=self._cid,
+            **kw,
+        )
 
     def _build(self) -> None:
         cfg, g, c = self.cfg, self.geom, self._cid
@@ -210,8 +270,12 @@ class SimWorld:
         ground = self._visual(p.GEOM_BOX, (0.45, 0.55, 0.65, 1.0), halfExtents=[40.0, 40.0, 0.01])
         self._ground = p.createMultiBody(0.0, -1, ground, [0.0, 0.0, -0.01], physicsClientId=c)
         column_h = max(cfg.deck_height_m - cfg.deck_thickness_m - 0.6, 0.1)
-        column = self._visual(p.GEOM_BOX, (0.35, 0.35, 0.38, 1.0), (0.0, 0.0, column_h / 2),
-                              halfExtents=[0.9, 0.9, column_h / 2])
+        column = self._visual(
+            p.GEOM_BOX,
+            (0.35, 0.35, 0.38, 1.0),
+            (0.0, 0.0, column_h / 2),
+            halfExtents=[0.9, 0.9, column_h / 2],
+        )
 
         # rig links
         masses: list[float] = []
@@ -224,14 +288,23 @@ class SimWorld:
         axes: list[list[float]] = []
         visuals: list[int] = []
 
-        def add(mass: float, inertia: np.ndarray, com: np.ndarray | list[float], pos: np.ndarray | list[float],
-                orn: np.ndarray | list[float], parent: int, jtype: int, axis: list[float], vis: int = -1) -> int:
+        def add(
+            mass: float,
+            inertia: np.ndarray,
+            com: np.ndarray | list[float],
+            pos: np.ndarray | list[float],
+            orn: np.ndarray | list[float],
+            parent: int,
+            jtype: int,
+            axis: list[float],
+            vis: int = -1,
+        ) -> int:
             masses.append(float(mass))
             inertias.append(np.asarray(inertia, dtype=float))
             coms.append([float(v) for v in com])
             positions.append([float(v) for v in pos])
             orientations.append([float(v) for v in orn])
-            parents.append(parent + 1)     # PyBullet: 0 = base, k = link k-1
+            parents.append(parent + 1)  # PyBullet: 0 = base, k = link k-1
             types.append(jtype)
             axes.append(axis)
             visuals.append(vis)
@@ -239,16 +312,47 @@ class SimWorld:
 
         ident = [0.0, 0.0, 0.0, 1.0]
         t_d, s_d = cfg.deck_thickness_m, cfg.deck_size_m
-        carriage_vis = self._visual(p.GEOM_BOX, (0.3, 0.3, 0.33, 1.0), (0.0, 0.0, -t_d - 0.3),
-                                    halfExtents=[1.0, 1.0, 0.3])
-        deck_vis = self._visual(p.GEOM_BOX, (0.55, 0.55, 0.6, 1.0), (0.0, 0.0, -t_d / 2),
-                                halfExtents=[s_d / 2, s_d / 2, t_d / 2])
-        heave = add(cfg.carriage_mass_kg, _box_inertia(cfg.carriage_mass_kg, (2.0, 2.0, 0.6)), [0, 0, -t_d - 0.3],
-                    [0, 0, cfg.deck_height_m], ident, -1, p.JOINT_PRISMATIC, [0, 0, 1], carriage_vis)
-        pitch = add(cfg.cradle_mass_kg, _box_inertia(cfg.cradle_mass_kg, (1.0, 1.0, 1.0)), [0, 0, 0],
-                    [0, 0, 0], ident, heave, p.JOINT_REVOLUTE, [0, 1, 0])
-        deck = add(cfg.deck_mass_kg, _box_inertia(cfg.deck_mass_kg, (s_d, s_d, t_d)), [0, 0, -t_d / 2],
-                   [0, 0, 0], ident, pitch, p.JOINT_REVOLUTE, [1, 0, 0], deck_vis)
+        carriage_vis = self._visual(
+            p.GEOM_BOX, (0.3, 0.3, 0.33, 1.0), (0.0, 0.0, -t_d - 0.3), halfExtents=[1.0, 1.0, 0.3]
+        )
+        deck_vis = self._visual(
+            p.GEOM_BOX,
+            (0.55, 0.55, 0.6, 1.0),
+            (0.0, 0.0, -t_d / 2),
+            halfExtents=[s_d / 2, s_d / 2, t_d / 2],
+        )
+        heave = add(
+            cfg.carriage_mass_kg,
+            _box_inertia(cfg.carriage_mass_kg, (2.0, 2.0, 0.6)),
+            [0, 0, -t_d - 0.3],
+            [0, 0, cfg.deck_height_m],
+            ident,
+            -1,
+            p.JOINT_PRISMATIC,
+            [0, 0, 1],
+            carriage_vis,
+        )
+        pitch = add(
+            cfg.cradle_mass_kg,
+            _box_inertia(cfg.cradle_mass_kg, (1.0, 1.0, 1.0)),
+            [0, 0, 0],
+            [0, 0, 0],
+            ident,
+            heave,
+            p.JOINT_REVOLUTE,
+            [0, 1, 0],
+        )
+        deck = add(
+            cfg.deck_mass_kg,
+            _box_inertia(cfg.deck_mass_kg, (s_d, s_d, t_d)),
+            [0, 0, -t_d / 2],
+            [0, 0, 0],
+            ident,
+            pitch,
+            p.JOINT_REVOLUTE,
+            [1, 0, 0],
+            deck_vis,
+        )
 
         # legs: cylinder from the base joint up, rod from the top joint down; they overlap at full stroke
         lr = 0.95 * g.leg_min_m
@@ -256,8 +360,12 @@ class SimWorld:
         rc, rr = 0.12, 0.07
         m_cross, m_cyl, m_rod = 0.02 * g.leg_mass_kg, 0.58 * g.leg_mass_kg, 0.40 * g.leg_mass_kg
         self._rod_com = np.array([0.0, 0.0, -lr / 2])
-        cyl_vis = self._visual(p.GEOM_CYLINDER, (0.85, 0.35, 0.1, 1.0), (0.0, 0.0, lc / 2), radius=rc, length=lc)
-        rod_vis = self._visual(p.GEOM_CYLINDER, (0.85, 0.85, 0.85, 1.0), (0.0, 0.0, -lr / 2), radius=rr, length=lr)
+        cyl_vis = self._visual(
+            p.GEOM_CYLINDER, (0.85, 0.35, 0.1, 1.0), (0.0, 0.0, lc / 2), radius=rc, length=lc
+        )
+        rod_vis = self._visual(
+            p.GEOM_CYLINDER, (0.85, 0.85, 0.85, 1.0), (0.0, 0.0, -lr / 2), radius=rr, length=lr
+        )
         joint_vis = self._visual(p.GEOM_SPHERE, (0.2, 0.2, 0.2, 1.0), radius=0.16)
         neutral_top = top_points_in_deck(g, g.neutral_pose)
         self._leg_frames: list[np.ndarray] = []
@@ -267,24 +375,65 @@ class SimWorld:
         for i in range(6):
             frame = _frame_with_z(neutral_top[i] - self._base[i])
             self._leg_frames.append(frame)
-            u1 = add(m_cross, np.full(3, m_cross * 0.1 ** 2), [0, 0, 0], self._base[i],
-                     Rotation.from_matrix(frame).as_quat(), deck, p.JOINT_REVOLUTE, [1, 0, 0], joint_vis)
-            u2 = add(m_cyl, _cylinder_inertia(m_cyl, rc, lc), [0, 0, lc / 2], [0, 0, 0], ident, u1,
-                     p.JOINT_REVOLUTE, [0, 1, 0], cyl_vis)
-            rod = add(m_rod, _cylinder_inertia(m_rod, rr, lr), self._rod_com, [0, 0, g.leg_min_m], ident, u2,
-                      p.JOINT_PRISMATIC, [0, 0, 1], rod_vis)
+            u1 = add(
+                m_cross,
+                np.full(3, m_cross * 0.1**2),
+                [0, 0, 0],
+                self._base[i],
+                Rotation.from_matrix(frame).as_quat(),
+                deck,
+                p.JOINT_REVOLUTE,
+                [1, 0, 0],
+                joint_vis,
+            )
+            u2 = add(
+                m_cyl,
+                _cylinder_inertia(m_cyl, rc, lc),
+                [0, 0, lc / 2],
+                [0, 0, 0],
+                ident,
+                u1,
+                p.JOINT_REVOLUTE,
+                [0, 1, 0],
+                cyl_vis,
+            )
+            rod = add(
+                m_rod,
+                _cylinder_inertia(m_rod, rr, lr),
+                self._rod_com,
+                [0, 0, g.leg_min_m],
+                ident,
+                u2,
+                p.JOINT_PRISMATIC,
+                [0, 0, 1],
+                rod_vis,
+            )
             self._u1.append(u1)
             self._u2.append(u2)
             self._legs.append(rod)
 
         n = len(masses)
-        self._link_com = np.array(coms)          # COM offsets in the link frames (inertial frames unrotated)
+        self._link_com = np.array(
+            coms
+        )  # COM offsets in the link frames (inertial frames unrotated)
         self._rig = p.createMultiBody(
-            baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=column, basePosition=[0, 0, 0],
-            linkMasses=masses, linkCollisionShapeIndices=[-1] * n, linkVisualShapeIndices=visuals,
-            linkPositions=positions, linkOrientations=orientations, linkInertialFramePositions=coms,
-            linkInertialFrameOrientations=[ident] * n, linkParentIndices=parents, linkJointTypes=types,
-            linkJointAxis=axes, useMaximalCoordinates=0, physicsClientId=c)
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=column,
+            basePosition=[0, 0, 0],
+            linkMasses=masses,
+            linkCollisionShapeIndices=[-1] * n,
+            linkVisualShapeIndices=visuals,
+            linkPositions=positions,
+            linkOrientations=orientations,
+            linkInertialFramePositions=coms,
+            linkInertialFrameOrientations=[ident] * n,
+            linkParentIndices=parents,
+            linkJointTypes=types,
+            linkJointAxis=axes,
+            useMaximalCoordinates=0,
+            physicsClientId=c,
+        )
         for k in range(n):
             self._set_inertia(self._rig, k, inertias[k])
 
@@ -294,45 +443,80 @@ class SimWorld:
         m_p, m_l = g.top_mass_kg, g.payload_kg
         m_top = m_p + m_l
         z_c = (m_p * t_p / 2 - m_l * h_l / 2) / m_top
-        inertia_top = (_box_inertia(m_p, (s_p, s_p, t_p)) + _box_inertia(m_l, (s_l, s_l, h_l))
-                       + np.array([1.0, 1.0, 0.0]) * (m_p * (t_p / 2 - z_c) ** 2 + m_l * (h_l / 2 + z_c) ** 2))
+        inertia_top = (
+            _box_inertia(m_p, (s_p, s_p, t_p))
+            + _box_inertia(m_l, (s_l, s_l, h_l))
+            + np.array([1.0, 1.0, 0.0]) * (m_p * (t_p / 2 - z_c) ** 2 + m_l * (h_l / 2 + z_c) ** 2)
+        )
         self._top_com = np.array([0.0, 0.0, z_c])
         top_vis = self._pad_visual()
         self._platform = p.createMultiBody(
-            baseMass=m_top, baseCollisionShapeIndex=-1, baseVisualShapeIndex=top_vis,
-            basePosition=[0, 0, cfg.deck_height_m + g.neutral_height_m], baseInertialFramePosition=list(self._top_com),
-            physicsClientId=c)
+            baseMass=m_top,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=top_vis,
+            basePosition=[0, 0, cfg.deck_height_m + g.neutral_height_m],
+            baseInertialFramePosition=list(self._top_com),
+            physicsClientId=c,
+        )
         self._set_inertia(self._platform, -1, inertia_top)
         self._color_pad()
 
         # motors: passive joints off (no solver rows at zero force); actuated joints get their limits
         passive = self._u1 + self._u2
-        p.setJointMotorControlArray(self._rig, passive, p.VELOCITY_CONTROL, targetVelocities=[0.0] * 12,
-                                    forces=[0.0] * 12, physicsClientId=c)
-        self._deck_joints = [self._HEAVE, self._ROLL, self._PITCH]          # order of hrp
+        p.setJointMotorControlArray(
+            self._rig,
+            passive,
+            p.VELOCITY_CONTROL,
+            targetVelocities=[0.0] * 12,
+            forces=[0.0] * 12,
+            physicsClientId=c,
+        )
+        self._deck_joints = [self._HEAVE, self._ROLL, self._PITCH]  # order of hrp
         tilt_rate = np.radians(cfg.tilt_rate_max_dps)
         self._deck_vmax = np.array([cfg.heave_speed_max_mps, tilt_rate, tilt_rate])
         tilt = np.radians(cfg.tilt_max_deg)
         self._deck_range = np.array([cfg.heave_max_m, tilt, tilt])
         self._deck_force = [cfg.heave_force_max_n, cfg.tilt_torque_max_nm, cfg.tilt_torque_max_nm]
         # rigid mechanical end stops at the stroke / range ends (PyBullet adds their rows only when engaged)
-        for j, lo, hi in zip(self._deck_joints + self._legs, (-self._deck_range).tolist() + [0.0] * 6,
-                             self._deck_range.tolist() + [g.stroke_m] * 6):
-            p.changeDynamics(self._rig, j, jointLowerLimit=lo, jointUpperLimit=hi,
-                             jointLimitForce=cfg.constraint_max_force_n, physicsClientId=c)
+        for j, lo, hi in zip(
+            self._deck_joints + self._legs,
+            (-self._deck_range).tolist() + [0.0] * 6,
+            self._deck_range.tolist() + [g.stroke_m] * 6,
+        ):
+            p.changeDynamics(
+                self._rig,
+                j,
+                jointLowerLimit=lo,
+                jointUpperLimit=hi,
+                jointLimitForce=cfg.constraint_max_force_n,
+                physicsClientId=c,
+            )
         # the nine servo joints (deck heave, roll, pitch; legs 1-6) in servo joint coordinates
         self._servo_joints = self._deck_joints + self._legs
-        self._servo_kp = ([cfg.deck_servo_bandwidth_rad_s * self._dt] * 3
-                          + [cfg.leg_servo_bandwidth_rad_s * self._dt] * 6)
+        self._servo_kp = [cfg.deck_servo_bandwidth_rad_s * self._dt] * 3 + [
+            cfg.leg_servo_bandwidth_rad_s * self._dt
+        ] * 6
         self._servo_kd = [1.0] * 9
         self._servo_force = [float(f) for f in self._deck_force] + [g.leg_force_max_n] * 6
         self._servo_lo = (-self._deck_range).tolist() + [0.0] * 6
         self._servo_hi = self._deck_range.tolist() + [g.stroke_m] * 6
         self._servo_vmax = self._deck_vmax.tolist() + [g.leg_speed_max_mps] * 6
-        for j, kp, f, vm in zip(self._servo_joints, self._servo_kp, self._servo_force, self._servo_vmax):
+        for j, kp, f, vm in zip(
+            self._servo_joints, self._servo_kp, self._servo_force, self._servo_vmax
+        ):
             # maxVelocity clamps the servo's velocity target (PyBullet "rhs clamp"); it persists across calls
-            p.setJointMotorControl2(self._rig, j, p.POSITION_CONTROL, targetPosition=0.0, targetVelocity=0.0,
-                                    positionGain=kp, velocityGain=1.0, force=f, maxVelocity=vm, physicsClientId=c)
+            p.setJointMotorControl2(
+                self._rig,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=0.0,
+                targetVelocity=0.0,
+                positionGain=kp,
+                velocityGain=1.0,
+                force=f,
+                maxVelocity=vm,
+                physicsClientId=c,
+            )
         self._ref_x = [0.0] * 9
         self._ref_v = [0.0] * 9
         self._ref_step = [0] * 9
@@ -342,43 +526,96 @@ class SimWorld:
         # loop closures: rod tip (rod frame origin) == top joint a_i; pivots are given in the COM frames
         self._constraints: list[int] = []
         for i in range(6):
-            cid = p.createConstraint(self._rig, self._legs[i], self._platform, -1, p.JOINT_POINT2POINT,
-                                     [0.0, 0.0, 0.0], list(-self._rod_com), list(self._top[i] - self._top_com),
-                                     physicsClientId=c)
-            p.changeConstraint(cid, maxForce=cfg.constraint_max_force_n, erp=cfg.erp, physicsClientId=c)
+            cid = p.createConstraint(
+                self._rig,
+                self._legs[i],
+                self._platform,
+                -1,
+                p.JOINT_POINT2POINT,
+                [0.0, 0.0, 0.0],
+                list(-self._rod_com),
+                list(self._top[i] - self._top_com),
+                physicsClientId=c,
+            )
+            p.changeConstraint(
+                cid, maxForce=cfg.constraint_max_force_n, erp=cfg.erp, physicsClientId=c
+            )
             self._constraints.append(cid)
 
     def _set_inertia(self, body: int, link: int, inertia: np.ndarray) -> None:
         c = self._cid
         # damping and inertia in separate calls: PyBullet drops the inertia when both are passed at once
-        p.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c)
-        p.changeDynamics(body, link, localInertiaDiagonal=[float(v) for v in inertia], physicsClientId=c)
+        p.changeDynamics(
+            body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=c
+        )
+        p.changeDynamics(
+            body, link, localInertiaDiagonal=[float(v) for v in inertia], physicsClientId=c
+        )
         got = np.array(p.getDynamicsInfo(body, link, physicsClientId=c)[2])
         if not np.allclose(got, inertia, rtol=1e-9) or np.any(got <= 0.0):
-            msg = f'inertia of body {body} link {link} not set: wanted {inertia}, PyBullet has {got}'
+            msg = (
+                f'inertia of body {body} link {link} not set: wanted {inertia}, PyBullet has {got}'
+            )
             raise WorldError(msg)
 
-    _PAD_COLORS = ((0.25, 0.27, 0.3, 1.0), (0.9, 0.45, 0.1, 1.0), (1.0, 0.85, 0.0, 1.0), (0.25, 0.27, 0.3, 1.0),
-                   (1.0, 1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0), (1.0, 1.0, 1.0, 1.0))
+    _PAD_COLORS = (
+        (0.25, 0.27, 0.3, 1.0),
+        (0.9, 0.45, 0.1, 1.0),
+        (1.0, 0.85, 0.0, 1.0),
+        (0.25, 0.27, 0.3, 1.0),
+        (1.0, 1.0, 1.0, 1.0),
+        (1.0, 1.0, 1.0, 1.0),
+        (1.0, 1.0, 1.0, 1.0),
+    )
 
     def _pad_visual(self) -> int:
         """Pad plate, payload box, and the marker: yellow ring (two discs) with a white 'H' on top."""
         g, cfg = self.geom, self.cfg
         s, t = g.pad_size_m, g.pad_thickness_m
         r_out, r_in, e = 0.44 * s, 0.36 * s, 0.004
-        shapes = [p.GEOM_BOX, p.GEOM_BOX, p.GEOM_CYLINDER, p.GEOM_CYLINDER, p.GEOM_BOX, p.GEOM_BOX, p.GEOM_BOX]
-        half = [[s / 2, s / 2, t / 2], [cfg.payload_size_m / 2, cfg.payload_size_m / 2, cfg.payload_height_m / 2],
-                [0, 0, 0], [0, 0, 0], [0.05 * s, 0.22 * s, e], [0.05 * s, 0.22 * s, e], [0.12 * s, 0.04 * s, e]]
+        shapes = [
+            p.GEOM_BOX,
+            p.GEOM_BOX,
+            p.GEOM_CYLINDER,
+            p.GEOM_CYLINDER,
+            p.GEOM_BOX,
+            p.GEOM_BOX,
+            p.GEOM_BOX,
+        ]
+        half = [
+            [s / 2, s / 2, t / 2],
+            [cfg.payload_size_m / 2, cfg.payload_size_m / 2, cfg.payload_height_m / 2],
+            [0, 0, 0],
+            [0, 0, 0],
+            [0.05 * s, 0.22 * s, e],
+            [0.05 * s, 0.22 * s, e],
+            [0.12 * s, 0.04 * s, e],
+        ]
         radii = [0.0, 0.0, r_out, r_in, 0.0, 0.0, 0.0]
         lengths = [0.0, 0.0, e, e, 0.0, 0.0, 0.0]
-        frames = [[0, 0, t / 2], [0, 0, -cfg.payload_height_m / 2], [0, 0, t + e / 2], [0, 0, t + 1.5 * e],
-                  [-0.14 * s, 0, t + 3 * e], [0.14 * s, 0, t + 3 * e], [0, 0, t + 3 * e]]
-        return p.createVisualShapeArray(shapeTypes=shapes, halfExtents=half, radii=radii, lengths=lengths,
-                                        visualFramePositions=frames, physicsClientId=self._cid)
+        frames = [
+            [0, 0, t / 2],
+            [0, 0, -cfg.payload_height_m / 2],
+            [0, 0, t + e / 2],
+            [0, 0, t + 1.5 * e],
+            [-0.14 * s, 0, t + 3 * e],
+            [0.14 * s, 0, t + 3 * e],
+            [0, 0, t + 3 * e],
+        ]
+        return p.createVisualShapeArray(
+            shapeTypes=shapes,
+            halfExtents=half,
+            radii=radii,
+            lengths=lengths,
+            visualFramePositions=frames,
+            physicsClientId=self._cid,
+        )
 
     def _color_pad(self) -> None:
         for k, rgba in enumerate(self._PAD_COLORS):
-            p.changeVisualShape(self._platform, -1, shapeIndex=k, rgbaColor=list(rgba), physicsClientId=self._cid)
+            p.changeVisualShape(
+                self._platform, -1, shapeIndex=k, rgbaColor=list(rgba), physicsClientId=self._cid
+            )
 
     # ------------------------------------------------------------------ commands
     def _check_open(self) -> None:
@@ -388,7 +625,7 @@ class SimWorld:
 
     def _u_joint_angles(self, i: int, n: np.ndarray) -> tuple[float, float]:
         """Universal-joint angles (a about x, b about y) that point leg i along unit vector n (deck frame)."""
-        nl = self._leg_frames[i].T @ n          # = (sin b, -sin a cos b, cos a cos b)
+        nl = self._leg_frames[i].T @ n  # = (sin b, -sin a cos b, cos a cos b)
         b = float(np.arcsin(np.clip(nl[0], -1.0, 1.0)))
         a = float(np.arctan2(-nl[1], nl[2]))
         return a, b
@@ -408,14 +645,18 @@ class SimWorld:
         g, c = self.geom, self._cid
         hrp = np.array(_as_list('deck_hrp', deck_hrp, 3))
         if np.any(np.abs(hrp) > self._deck_range):
-            msg = (f'deck_hrp {hrp.tolist()} is outside the wave platform range +-{self.cfg.heave_max_m} m, '
-                   f'+-{self.cfg.tilt_max_deg} deg')
+            msg = (
+                f'deck_hrp {hrp.tolist()} is outside the wave platform range +-{self.cfg.heave_max_m} m, '
+                f'+-{self.cfg.tilt_max_deg} deg'
+            )
             raise WorldError(msg)
         q = np.array(_as_list('platform_q', platform_q, 6))
         lengths = inverse_kinematics(g, q)
         if np.any(lengths < g.leg_min_m) or np.any(lengths > g.leg_max_m):
-            msg = (f'platform_q {q.tolist()} needs leg lengths {np.round(lengths, 4).tolist()} m outside the '
-                   f'stroke [{g.leg_min_m}, {g.leg_max_m}] m')
+            msg = (
+                f'platform_q {q.tolist()} needs leg lengths {np.round(lengths, 4).tolist()} m outside the '
+                f'stroke [{g.leg_min_m}, {g.leg_max_m}] m'
+            )
             raise WorldError(msg)
         for j, v in zip(self._deck_joints, hrp):
             p.resetJointState(self._rig, j, float(v), 0.0, physicsClientId=c)
@@ -424,12 +665,16 @@ class SimWorld:
             a, b = self._u_joint_angles(i, (tops[i] - self._base[i]) / lengths[i])
             p.resetJointState(self._rig, self._u1[i], a, 0.0, physicsClientId=c)
             p.resetJointState(self._rig, self._u2[i], b, 0.0, physicsClientId=c)
-            p.resetJointState(self._rig, self._legs[i], float(lengths[i] - g.leg_min_m), 0.0, physicsClientId=c)
+            p.resetJointState(
+                self._rig, self._legs[i], float(lengths[i] - g.leg_min_m), 0.0, physicsClientId=c
+            )
         rot_deck = Rotation.from_euler('xyz', [hrp[1], hrp[2], 0.0])
         origin_deck = np.array([0.0, 0.0, self.cfg.deck_height_m + hrp[0]])
         rot_top = rot_deck * Rotation.from_euler('xyz', q[3:])
         com = origin_deck + rot_deck.apply(q[:3]) + rot_top.apply(self._top_com)
-        p.resetBasePositionAndOrientation(self._platform, com.tolist(), rot_top.as_quat().tolist(), physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self._platform, com.tolist(), rot_top.as_quat().tolist(), physicsClientId=c
+        )
         p.resetBaseVelocity(self._platform, [0.0] * 3, [0.0] * 3, physicsClientId=c)
         self._set_ref(0, hrp.tolist(), [0.0] * 3, 0.0, 'deck_range', 'deck_speed')
         self._set_ref(3, lengths.tolist(), [0.0] * 6, g.leg_min_m, 'leg_stroke', 'leg_speed')
@@ -446,7 +691,14 @@ class SimWorld:
                 to the Table-1 speed limits (counted in ``saturation_counts['deck_speed']``).
         """
         self._check_open()
-        self._set_ref(0, _as_list('hrp', hrp, 3), _as_list('hrp_vel', hrp_vel, 3), 0.0, 'deck_range', 'deck_speed')
+        self._set_ref(
+            0,
+            _as_list('hrp', hrp, 3),
+            _as_list('hrp_vel', hrp_vel, 3),
+            0.0,
+            'deck_range',
+            'deck_speed',
+        )
 
     def set_leg_targets(self, lengths: np.ndarray, velocities: np.ndarray) -> None:
         """Reference of the six leg position servos.
@@ -459,10 +711,18 @@ class SimWorld:
                 and its force to leg_force_max_n.
         """
         self._check_open()
-        self._set_ref(3, _as_list('lengths', lengths, 6), _as_list('velocities', velocities, 6), self.geom.leg_min_m,
-                      'leg_stroke', 'leg_speed')
+        self._set_ref(
+            3,
+            _as_list('lengths', lengths, 6),
+            _as_list('velocities', velocities, 6),
+            self.geom.leg_min_m,
+            'leg_stroke',
+            'leg_speed',
+        )
 
-    def _set_ref(self, first: int, x: list[float], v: list[float], offset: float, x_key: str, v_key: str) -> None:
+    def _set_ref(
+        self, first: int, x: list[float], v: list[float], offset: float, x_key: str, v_key: str
+    ) -> None:
         """Clip (and count) a reference to the servo range and speed and store it from servo joint ``first``
         on (servo coordinate = x - offset); step() hands it to PyBullet. Plain floats: runs every tick."""
         lo, hi, vmax = self._servo_lo, self._servo_hi, self._servo_vmax
@@ -481,10 +741,17 @@ class SimWorld:
         self._dirty = True
 
     def _apply(self, targets: list[float]) -> None:
-        p.setJointMotorControlArray(self._rig, self._servo_joints, p.POSITION_CONTROL, targetPositions=targets,
-                                    targetVelocities=self._ref_v, forces=self._servo_force,
-                                    positionGains=self._servo_kp, velocityGains=self._servo_kd,
-                                    physicsClientId=self._cid)
+        p.setJointMotorControlArray(
+            self._rig,
+            self._servo_joints,
+            p.POSITION_CONTROL,
+            targetPositions=targets,
+            targetVelocities=self._ref_v,
+            forces=self._servo_force,
+            positionGains=self._servo_kp,
+            velocityGains=self._servo_kd,
+            physicsClientId=self._cid,
+        )
 
     def _extrapolate(self) -> None:
         """First-order hold of the references to the current step (runs every physics step while moving).
@@ -495,7 +762,9 @@ class SimWorld:
         k, dt, horizon = self._steps, self._dt, self.cfg.max_extrapolation_s
         targets = []
         expired = False
-        for x, v, k0, lo, hi in zip(self._ref_x, self._ref_v, self._ref_step, self._servo_lo, self._servo_hi):
+        for x, v, k0, lo, hi in zip(
+            self._ref_x, self._ref_v, self._ref_step, self._servo_lo, self._servo_hi
+        ):
             tau = (k - k0) * dt
             if tau > horizon:
                 tau, expired = horizon, True
@@ -607,12 +876,25 @@ class SimWorld:
             raise WorldError(msg)
         target, _ = self._platform_frame_pb()
         target[2] -= 0.8
-        view = p.computeViewMatrixFromYawPitchRoll(target.tolist(), 12.0, 35.0, -28.0, 0.0, 2,
-                                                   physicsClientId=self._cid)
-        proj = p.computeProjectionMatrixFOV(50.0, width / height, 0.1, 100.0, physicsClientId=self._cid)
-        img = p.getCameraImage(int(width), int(height), view, proj, renderer=p.ER_TINY_RENDERER, shadow=0,
-                               lightDirection=[1.0, -2.0, 6.0], lightAmbientCoeff=0.55, lightDiffuseCoeff=0.5,
-                               lightSpecularCoeff=0.05, physicsClientId=self._cid)
+        view = p.computeViewMatrixFromYawPitchRoll(
+            target.tolist(), 12.0, 35.0, -28.0, 0.0, 2, physicsClientId=self._cid
+        )
+        proj = p.computeProjectionMatrixFOV(
+            50.0, width / height, 0.1, 100.0, physicsClientId=self._cid
+        )
+        img = p.getCameraImage(
+            int(width),
+            int(height),
+            view,
+            proj,
+            renderer=p.ER_TINY_RENDERER,
+            shadow=0,
+            lightDirection=[1.0, -2.0, 6.0],
+            lightAmbientCoeff=0.55,
+            lightDiffuseCoeff=0.5,
+            lightSpecularCoeff=0.05,
+            physicsClientId=self._cid,
+        )
         rgba = np.reshape(np.asarray(img[2], dtype=np.uint8), (int(height), int(width), 4))
         return np.ascontiguousarray(rgba[:, :, :3])
 

@@ -1,4 +1,5 @@
 """The shared contract: pose conventions (cross-checked with scipy), config validation, domain leases."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,9 +9,23 @@ import pytest
 from geometry_msgs.msg import Pose
 from scipy.spatial.transform import Rotation
 
-from wavecomp_common.config import ConfigError, flatten, from_mapping, param, section, to_mapping, validate
+from wavecomp_common.config import (
+    ConfigError,
+    flatten,
+    from_mapping,
+    param,
+    section,
+    to_mapping,
+    validate,
+)
 from wavecomp_common.domain import lease_domain
-from wavecomp_common.pose import pose_is_finite, pose_to_vector, quat_from_rpy, rpy_from_quat, vector_to_pose
+from wavecomp_common.pose import (
+    pose_is_finite,
+    pose_to_vector,
+    quat_from_rpy,
+    rpy_from_quat,
+    vector_to_pose,
+)
 from wavecomp_common.time_utils import ns_to_stamp, stamp_to_ns
 
 
@@ -32,7 +47,9 @@ def test_pose_vector_round_trip_and_finiteness() -> None:
     assert pose_is_finite(p)
     p.position.z = float('nan')
     assert not pose_is_finite(p)
-    assert not pose_is_finite(Pose(orientation=Pose().orientation.__class__(x=0.0, y=0.0, z=0.0, w=0.0)))
+    assert not pose_is_finite(
+        Pose(orientation=Pose().orientation.__class__(x=0.0, y=0.0, z=0.0, w=0.0))
+    )
 
 
 def test_stamp_ns_round_trip() -> None:
@@ -61,13 +78,15 @@ def test_from_mapping_validates_and_names_keys() -> None:
     assert cfg.inner.gain == 2.0 and isinstance(cfg.inner.gain, float)
     assert flatten(cfg) == {'n': 4, 'mode': 'a', 'inner.gain': 2.0, 'inner.names': ['a']}
     assert from_mapping(_Outer, to_mapping(cfg)) == cfg
-    cases = [({'n': 0}, 'n: 0 is out of range; allowed [1, 10]'),
-             ({'n': True}, 'n: expected an integer'),
-             ({'mode': 'c'}, "mode: 'c' is not allowed; allowed one of 'a', 'b'"),
-             ({'inner': {'gain': 3.0}}, 'inner.gain: 3.0 is out of range; allowed [0.0, 2.0] x'),
-             ({'inner': {'gian': 1.0}}, "unknown key 'inner.gian'"),
-             ({'inner': {'names': 'ab'}}, 'inner.names: expected a list'),
-             ({'inner': {'names': [1]}}, 'inner.names[0]: expected a string')]
+    cases = [
+        ({'n': 0}, 'n: 0 is out of range; allowed [1, 10]'),
+        ({'n': True}, 'n: expected an integer'),
+        ({'mode': 'c'}, "mode: 'c' is not allowed; allowed one of 'a', 'b'"),
+        ({'inner': {'gain': 3.0}}, 'inner.gain: 3.0 is out of range; allowed [0.0, 2.0] x'),
+        ({'inner': {'gian': 1.0}}, "unknown key 'inner.gian'"),
+        ({'inner': {'names': 'ab'}}, 'inner.names: expected a list'),
+        ({'inner': {'names': [1]}}, 'inner.names[0]: expected a string'),
+    ]
     for data, text in cases:
         with pytest.raises(ConfigError) as err:
             from_mapping(_Outer, data)

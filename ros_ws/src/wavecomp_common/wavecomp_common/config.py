@@ -6,12 +6,14 @@ once (call it from ``__post_init__``); ``from_mapping(cls, data, path)`` builds 
 from a YAML mapping and names the offending key, its value and the allowed range on any error.
 The same metadata drives ROS parameter descriptors (see :mod:`wavecomp_common.ros_params`).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
 import typing
-from typing import Any, Mapping, TypeVar
+from collections.abc import Mapping
+from typing import Any, TypeVar
 
 T = TypeVar('T')
 
@@ -20,8 +22,14 @@ class ConfigError(ValueError):
     """A configuration value is unknown, of the wrong type or out of its allowed range."""
 
 
-def param(default: Any, lo: float | None = None, hi: float | None = None, unit: str = '',
-          doc: str = '', choices: tuple[str, ...] | None = None) -> Any:
+def param(
+    default: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    unit: str = '',
+    doc: str = '',
+    choices: tuple[str, ...] | None = None,
+) -> Any:
     """Dataclass field with range/unit/choices metadata (``lo``/``hi`` inclusive)."""
     meta = {'lo': lo, 'hi': hi, 'unit': unit, 'doc': doc, 'choices': choices}
     if isinstance(default, (list, tuple)):
@@ -69,7 +77,9 @@ def _check_scalar(path: str, value: Any, kind: Any, meta: Mapping[str, Any]) -> 
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f'{path}: expected an integer, got {value!r} ({type(value).__name__})')
+            raise ConfigError(
+                f'{path}: expected an integer, got {value!r} ({type(value).__name__})'
+            )
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f'{path}: expected a number, got {value!r} ({type(value).__name__})')
@@ -135,7 +145,9 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, path: str = '') -
     unknown = sorted(set(data) - set(fields))
     if unknown:
         where = f'{path}.' if path else ''
-        raise ConfigError(f"unknown key '{where}{unknown[0]}'; allowed keys: {', '.join(sorted(fields))}")
+        raise ConfigError(
+            f"unknown key '{where}{unknown[0]}'; allowed keys: {', '.join(sorted(fields))}"
+        )
     kwargs: dict[str, Any] = {}
     for name, value in data.items():
         f = fields[name]
@@ -149,8 +161,10 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, path: str = '') -
         if _is_tuple(kind):
             if not isinstance(value, (list, tuple)):
                 raise ConfigError(f'{where}: expected a list, got {value!r}')
-            kwargs[name] = tuple(_check_scalar(f'{where}[{i}]', v, _elem_type(kind), f.metadata)
-                                 for i, v in enumerate(value))
+            kwargs[name] = tuple(
+                _check_scalar(f'{where}[{i}]', v, _elem_type(kind), f.metadata)
+                for i, v in enumerate(value)
+            )
         else:
             kwargs[name] = _check_scalar(where, value, kind, f.metadata)
     try:
@@ -191,6 +205,7 @@ def flatten(obj: Any, prefix: str = '') -> dict[str, Any]:
 def annotated_yaml(obj: Any, header: str = '') -> str:
     """YAML of a nested config with a comment per key: its doc, unit and allowed range."""
     import yaml
+
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     if lines:
         lines.append('')
@@ -205,7 +220,9 @@ def annotated_yaml(obj: Any, header: str = '') -> str:
                 lines.append(f'{pad}{f.name}:  # {doc}')
                 emit(v, indent + 1)
                 continue
-            val = yaml.safe_dump(list(v) if isinstance(v, tuple) else v, default_flow_style=True).strip()
+            val = yaml.safe_dump(
+                list(v) if isinstance(v, tuple) else v, default_flow_style=True
+            ).strip()
             val = val.removesuffix('...').strip()
             kind = hints[f.name]
             rng = _range_text(f.metadata, _elem_type(kind) if _is_tuple(kind) else kind)

@@ -1,8 +1,9 @@
 """Counted rejections and /diagnostics status messages, shared by every node."""
+
 from __future__ import annotations
 
 from collections import Counter
-from typing import Mapping
+from collections.abc import Mapping
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -25,7 +26,9 @@ class Rejections:
         self.counts[reason] += 1
         n = self.counts[reason]
         if n == 1 or n % 100 == 0:
-            self._node.get_logger().warning(f'rejected input ({reason}, #{n}){": " + detail if detail else ""}')
+            self._node.get_logger().warning(
+                f'rejected input ({reason}, #{n}){": " + detail if detail else ""}'
+            )
 
     def screen(self, stamp_ns: int, last_ns: int | None, pose: Pose) -> str:
         """The input rule of the chain's nodes for one stamped pose.
@@ -57,16 +60,25 @@ class DiagnosticsPublisher:
         self._hw = hardware_id
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAG_QOS)
 
-    def publish(self, values: Mapping[str, object], level: int = 0, message: str = 'ok',
-                stamp: Time | None = None) -> None:
+    def publish(
+        self,
+        values: Mapping[str, object],
+        level: int = 0,
+        message: str = 'ok',
+        stamp: Time | None = None,
+    ) -> None:
         """Publish ``values`` (stringified) with ``level`` (0 OK, 1 WARN, 2 ERROR).
 
         ``stamp`` defaults to the node clock (sim time under use_sim_time).
         """
         arr = DiagnosticArray()
         arr.header.stamp = stamp if stamp is not None else self._node.get_clock().now().to_msg()
-        st = DiagnosticStatus(level=bytes([level]), name=self._node.get_fully_qualified_name(),
-                              message=message, hardware_id=self._hw)
+        st = DiagnosticStatus(
+            level=bytes([level]),
+            name=self._node.get_fully_qualified_name(),
+            message=message,
+            hardware_id=self._hw,
+        )
         st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
         arr.status = [st]
         self._pub.publish(arr)

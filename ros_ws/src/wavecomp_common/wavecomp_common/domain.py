@@ -5,6 +5,7 @@ the returned :class:`DomainLease` is open, so parallel runs (``wavecomp compare 
 parallel test sessions never share DDS traffic. Fast DDS supports ids 0-232 with default ports;
 0 is left to the user's own ROS graph.
 """
+
 from __future__ import annotations
 
 import fcntl

@@ -9,9 +9,11 @@ output starts to cross-fade to the new design, and the controller applies exactl
 schedule (:func:`scheduled_delay_s`) to the stamps of the forecasts it samples. Pure Python, no
 rclpy (the message helpers take and build plain message objects).
 """
+
 from __future__ import annotations
 
-from typing import Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 #: status name of a delay announcement inside the DiagnosticArray
 STATUS_NAME = 'hinf_filter: delay change'
@@ -56,9 +58,17 @@ def fill_status(status: Any, key_value_cls: type, ev: DelayChange, hardware_id: 
     """Write ``ev`` into a diagnostic_msgs/DiagnosticStatus (times as integer nanoseconds)."""
     status.name = STATUS_NAME
     status.hardware_id = hardware_id
-    status.message = (f'channel {ev.channel}: delay {ev.old_delay_s * 1e3:.2f} -> {ev.new_delay_s * 1e3:.2f} ms '
-                      f'from t={ev.t_start_s:.3f} s over {ev.blend_s:g} s (omega0 {ev.omega0_rad_s:.4f} rad/s)')
-    vals = (ev.channel, _ns(ev.t_start_s), _ns(ev.blend_s), _ns(ev.old_delay_s), _ns(ev.new_delay_s))
+    status.message = (
+        f'channel {ev.channel}: delay {ev.old_delay_s * 1e3:.2f} -> {ev.new_delay_s * 1e3:.2f} ms '
+        f'from t={ev.t_start_s:.3f} s over {ev.blend_s:g} s (omega0 {ev.omega0_rad_s:.4f} rad/s)'
+    )
+    vals = (
+        ev.channel,
+        _ns(ev.t_start_s),
+        _ns(ev.blend_s),
+        _ns(ev.old_delay_s),
+        _ns(ev.new_delay_s),
+    )
     status.values = [key_value_cls(key=k, value=str(v)) for k, v in zip(_KEYS, vals)]
     status.values.append(key_value_cls(key=_KEYS[5], value=repr(float(ev.omega0_rad_s))))
 

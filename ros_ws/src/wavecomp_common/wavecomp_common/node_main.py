@@ -1,8 +1,9 @@
 """The ``main()`` every node executable shares (ros2/examples minimal_publisher pattern)."""
+
 from __future__ import annotations
 
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException

@@ -5,6 +5,7 @@ calm-water height). The scalar motion vector used by the filter, predictors and 
 ``hrp = [heave_m, roll_rad, pitch_rad]`` with heave = position.z and roll/pitch the REP-103
 fixed-axis angles: R = Rz(yaw) · Ry(pitch) · Rx(roll) (scipy extrinsic 'xyz').
 """
+
 from __future__ import annotations
 
 import math
@@ -36,8 +37,14 @@ def quat_from_rpy(roll: float, pitch: float, yaw: float = 0.0) -> np.ndarray:
     cr, sr = math.cos(roll / 2.0), math.sin(roll / 2.0)
     cp, sp = math.cos(pitch / 2.0), math.sin(pitch / 2.0)
     cy, sy = math.cos(yaw / 2.0), math.sin(yaw / 2.0)
-    return np.array([sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
-                     cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
+    return np.array(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
 
 
 def pose_to_vector(pose: Pose) -> np.ndarray:

@@ -5,6 +5,7 @@ declared parameter with a ``ParameterDescriptor`` (description with unit, intege
 range from the field metadata), and the values the node was started with (``--ros-args -p`` or a
 params file) are read back into a validated frozen dataclass. Nested sections become dotted names.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -21,10 +22,14 @@ T = TypeVar('T')
 
 def _descriptor(name: str, kind: Any, meta: typing.Mapping[str, Any]) -> ParameterDescriptor:
     doc = meta.get('doc', '')
-    desc = ParameterDescriptor(name=name, description=f'{doc} (allowed {_range_text(meta, kind)})'.strip())
+    desc = ParameterDescriptor(
+        name=name, description=f'{doc} (allowed {_range_text(meta, kind)})'.strip()
+    )
     lo, hi = meta.get('lo'), meta.get('hi')
     if kind is float and lo is not None and hi is not None:
-        desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+        desc.floating_point_range = [
+            FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
+        ]
     elif kind is int and lo is not None and hi is not None:
         desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
     if meta.get('choices'):
@@ -46,8 +51,10 @@ def _declare(node: Node, cls: type, prefix: str) -> dict[str, Any]:
             default = list(default)
             if not default:  # empty arrays cannot carry a type: declare as typed double array
                 from rclpy.parameter import Parameter
-                p = node.declare_parameter(name, Parameter.Type.DOUBLE_ARRAY,
-                                           _descriptor(name, float, f.metadata))
+
+                p = node.declare_parameter(
+                    name, Parameter.Type.DOUBLE_ARRAY, _descriptor(name, float, f.metadata)
+                )
                 values[f.name] = list(p.value or [])
                 continue
         p = node.declare_parameter(name, default, _descriptor(name, hints[f.name], f.metadata))
@@ -64,6 +71,7 @@ def declare_config(node: Node, cls: type[T], prefix: str = '') -> T:
             range (rclpy's own descriptor checks included), naming the parameter.
     """
     from rclpy.exceptions import ParameterException
+
     try:
         values = _declare(node, cls, prefix)
     except ParameterException as exc:  # rclpy refused a value against its descriptor
@@ -74,4 +82,5 @@ def declare_config(node: Node, cls: type[T], prefix: str = '') -> T:
 def params_file_entry(obj: Any, prefix: str = '') -> dict[str, Any]:
     """Flat ROS parameter dict (``{'prefix.field': value}``) of a config, for a params YAML file."""
     from wavecomp_common.config import flatten
+
     return flatten(obj, prefix)

@@ -1,4 +1,5 @@
 """Stamps as integer nanoseconds: the lockstep protocol compares stamps exactly."""
+
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time

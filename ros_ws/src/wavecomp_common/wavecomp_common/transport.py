@@ -2,18 +2,21 @@
 
 Every chain node (wave_sim, hinf_filter, the predictor, stewart_controller) declares
 ``qos_reliability`` (``reliable`` by default, or ``best_effort``) and creates its data-topic
-endpoints with :meth:`QosWatch.publisher` / :meth:`QosWatch.subscription`. The orchestrator sets the same value on every node from
+endpoints with :meth:`QosWatch.publisher` / :meth:`QosWatch.subscription`. The orchestrator
+sets the same value on every node from
 ``run.qos_reliability``; the recorder adapts to whatever the publishers offer (as rosbag2 does).
 
 A reliable subscription never matches a best-effort publisher (DDS request/offer rule), so a
 mixed graph silently exchanges nothing. :class:`QosWatch` turns that into a logged error naming
 the topic and the policy, counted as ``incompatible_qos`` on the node's /diagnostics.
 """
+
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -32,8 +35,11 @@ RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': Reliabilit
 class TransportConfig:
     """The node parameter that selects the data topics' QoS reliability."""
 
-    qos_reliability: str = param('reliable', choices=tuple(RELIABILITY),
-                                 doc='QoS reliability of the data topics (every node of a run must agree)')
+    qos_reliability: str = param(
+        'reliable',
+        choices=tuple(RELIABILITY),
+        doc='QoS reliability of the data topics (every node of a run must agree)',
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -46,8 +52,12 @@ def data_qos(reliability: str = 'reliable') -> QoSProfile:
 
 def replace_reliability(profile: QoSProfile, reliability: ReliabilityPolicy) -> QoSProfile:
     """A copy of ``profile`` with another reliability policy."""
-    return QoSProfile(history=profile.history, depth=profile.depth, reliability=reliability,
-                      durability=profile.durability)
+    return QoSProfile(
+        history=profile.history,
+        depth=profile.depth,
+        reliability=reliability,
+        durability=profile.durability,
+    )
 
 
 class QosWatch:
@@ -71,17 +81,26 @@ class QosWatch:
             self._node.get_logger().error(
                 f'incompatible QoS on {topic}: this {side} ({self.config.qos_reliability}) cannot match a '
                 f'{peer} (policy {policy}); no data flows. Every node of a run needs the same '
-                f'qos_reliability (run.qos_reliability)')
+                f'qos_reliability (run.qos_reliability)'
+            )
 
     def publisher(self, msg_type: Any, topic: str) -> Publisher:
         """``node.create_publisher`` on a data topic: the data QoS, incompatible-QoS events watched."""
-        events = PublisherEventCallbacks(incompatible_qos=lambda info: self._report('publisher', topic, info))
+        events = PublisherEventCallbacks(
+            incompatible_qos=lambda info: self._report('publisher', topic, info)
+        )
         return self._node.create_publisher(msg_type, topic, self.qos, event_callbacks=events)
 
-    def subscription(self, msg_type: Any, topic: str, callback: Callable[[Any], None]) -> Subscription:
+    def subscription(
+        self, msg_type: Any, topic: str, callback: Callable[[Any], None]
+    ) -> Subscription:
         """``node.create_subscription`` on a data topic: the data QoS, incompatible-QoS events watched."""
-        events = SubscriptionEventCallbacks(incompatible_qos=lambda info: self._report('subscription', topic, info))
-        return self._node.create_subscription(msg_type, topic, callback, self.qos, event_callbacks=events)
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda info: self._report('subscription', topic, info)
+        )
+        return self._node.create_subscription(
+            msg_type, topic, callback, self.qos, event_callbacks=events
+        )
 
     @property
     def incompatible_total(self) -> int:

@@ -14,6 +14,7 @@ with and without the recorder):
 CPU is the recorder process's user+system time (all its threads: DDS, executor, zstd) over the
 publishing window, from ``/proc/<pid>/stat``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -24,8 +25,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .samples import CONTRACT_TOPICS, cdr, contract_samples, wait_for
 
@@ -39,6 +41,7 @@ def _cpu_s(pid: int) -> float:
 def bench_writer(n_ticks: int = 2000, directory: Path | None = None) -> dict[str, float]:
     """Messages/s and MB/s of BagWriter.write() for contract traffic (no ROS graph)."""
     from .writer import BagWriter
+
     samples = contract_samples(200, seed=0)
     payload = [(s.topic, s.type, cdr(s)) for s in samples]
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
@@ -48,19 +51,25 @@ def bench_writer(n_ticks: int = 2000, directory: Path | None = None) -> dict[str
         t0 = time.perf_counter()
         n = size = 0
         for k in range(n_ticks):
-            for topic, _, data in payload[(k % 200) * 10:(k % 200) * 10 + 10]:
+            for topic, _, data in payload[(k % 200) * 10 : (k % 200) * 10 + 10]:
                 w.write(topic, data, k * 20_000_000)
                 n += 1
                 size += len(data)
         w.close()
         wall = time.perf_counter() - t0
         on_disk = w.path.stat().st_size
-    return {'messages': n, 'wall_s': wall, 'msgs_per_s': n / wall, 'mb_per_s': size / wall / 1e6,
-            'compression_ratio': size / on_disk}
+    return {
+        'messages': n,
+        'wall_s': wall,
+        'msgs_per_s': n / wall,
+        'mb_per_s': size / wall / 1e6,
+        'compression_ratio': size / on_disk,
+    }
 
 
 def _recorded_contract_messages(bag: Path) -> int:
     from .reader import bag_info
+
     counts = bag_info(bag).counts
     return sum(counts.get(t, 0) for t in CONTRACT_TOPICS)
 
@@ -83,10 +92,24 @@ def bench_recorder(seconds: float, tick_hz: float, workdir: Path) -> dict[str, f
         env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id))
         env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
         proc = subprocess.Popen(
-            [sys.executable, '-m', 'wave_bringup.recorder_node', '--ros-args',
-             '-p', f'output_dir:={bag}', '-p', 'discovery_period_s:=0.05',
-             '-p', 'diagnostics_period_s:=0.5', '--log-level', 'warn'],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            [
+                sys.executable,
+                '-m',
+                'wave_bringup.recorder_node',
+                '--ros-args',
+                '-p',
+                f'output_dir:={bag}',
+                '-p',
+                'discovery_period_s:=0.05',
+                '-p',
+                'diagnostics_period_s:=0.5',
+                '--log-level',
+                'warn',
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         ctx = Context()
         rclpy.init(context=ctx, domain_id=lease.domain_id)
         node = Node('bench_pub', context=ctx)
@@ -99,8 +122,10 @@ def bench_recorder(seconds: float, tick_hz: float, workdir: Path) -> dict[str, f
                     matched.update(filter(None, kv.get('matched', '').split(',')))
 
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
-        pubs = {t: node.create_publisher(message_class(ty), t, DATA_QOS)
-                for t, ty in CONTRACT_TOPICS.items()}
+        pubs = {
+            t: node.create_publisher(message_class(ty), t, DATA_QOS)
+            for t, ty in CONTRACT_TOPICS.items()
+        }
         samples = contract_samples(100, seed=1)
         try:
             with SpinThread(ctx, node):
@@ -115,7 +140,7 @@ def bench_recorder(seconds: float, tick_hz: float, workdir: Path) -> dict[str, f
                     if now < target:
                         time.sleep(min(target - now, 0.001))
                         continue
-                    for s in samples[(k % 100) * 10:(k % 100) * 10 + 10]:
+                    for s in samples[(k % 100) * 10 : (k % 100) * 10 + 10]:
                         pubs[s.topic].publish(s.msg)
                         sent += 1
                     k += 1
@@ -129,19 +154,29 @@ def bench_recorder(seconds: float, tick_hz: float, workdir: Path) -> dict[str, f
                 proc.kill()
             rclpy.try_shutdown(context=ctx)
     recorded = _recorded_contract_messages(bag)
-    return {'tick_hz': tick_hz, 'seconds': wall, 'sent': sent, 'recorded': recorded,
-            'lost': sent - recorded, 'sent_per_s': sent / wall, 'recorded_per_s': recorded / wall,
-            'cpu_percent': 100.0 * cpu / (wall + 0.5),
-            'cpu_ms_per_1k_msgs': 1e6 * cpu / max(recorded, 1)}
+    return {
+        'tick_hz': tick_hz,
+        'seconds': wall,
+        'sent': sent,
+        'recorded': recorded,
+        'lost': sent - recorded,
+        'sent_per_s': sent / wall,
+        'recorded_per_s': recorded / wall,
+        'cpu_percent': 100.0 * cpu / (wall + 0.5),
+        'cpu_ms_per_1k_msgs': 1e6 * cpu / max(recorded, 1),
+    }
 
 
-def run_bench(seconds: float = 3.0, burst_hz: float = 500.0,
-              workdir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+def run_bench(
+    seconds: float = 3.0, burst_hz: float = 500.0, workdir: str | os.PathLike[str] | None = None
+) -> dict[str, Any]:
     """All three measurements as a JSON-able dict (see the module docstring)."""
     with tempfile.TemporaryDirectory(dir=workdir) as tmp:
-        return {'writer': bench_writer(),
-                'default': bench_recorder(seconds, 50.0, Path(tmp)),
-                'burst': bench_recorder(min(seconds, 2.0), burst_hz, Path(tmp))}
+        return {
+            'writer': bench_writer(),
+            'default': bench_recorder(seconds, 50.0, Path(tmp)),
+            'burst': bench_recorder(min(seconds, 2.0), burst_hz, Path(tmp)),
+        }
 
 
 def format_bench(result: dict[str, Any]) -> str:
@@ -156,17 +191,23 @@ def format_bench(result: dict[str, Any]) -> str:
         rows.append(
             f"{head:<40}{r['recorded_per_s']:9.0f} msg/s  "
             f"sent {r['sent']}, recorded {r['recorded']}, lost {r['lost']}  "
-            f"CPU {r['cpu_percent']:5.1f} % of a core ({r['cpu_ms_per_1k_msgs']:.0f} ms per 1000 msgs)")
+            f"CPU {r['cpu_percent']:5.1f} % of a core ({r['cpu_ms_per_1k_msgs']:.0f} ms per 1000 msgs)"
+        )
     return '\n'.join(rows)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m wave_bringup.bag.bench``: print the recorder benchmark."""
-    parser = argparse.ArgumentParser(prog='python -m wave_bringup.bag.bench',
-                                     description='Recorder throughput and CPU.')
+    parser = argparse.ArgumentParser(
+        prog='python -m wave_bringup.bag.bench', description='Recorder throughput and CPU.'
+    )
     parser.add_argument('--seconds', type=float, default=3.0, help='publishing time per run')
-    parser.add_argument('--burst-hz', type=float, default=500.0,
-                        help='tick rate of the burst run (10 messages per tick)')
+    parser.add_argument(
+        '--burst-hz',
+        type=float,
+        default=500.0,
+        help='tick rate of the burst run (10 messages per tick)',
+    )
     parser.add_argument('--json', action='store_true', help='print JSON instead of a table')
     args = parser.parse_args(argv)
     result = run_bench(args.seconds, args.burst_hz)

@@ -1,9 +1,10 @@
 """``wavecomp bag info BAG`` and ``wavecomp bag recover BAG`` (entry: :func:`bag_main`)."""
+
 from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 from .errors import BagError
 from .reader import bag_info, format_info, recover_bag
@@ -16,31 +17,40 @@ def bag_main(argv: Sequence[str] | None = None) -> int:
     """
     parser = argparse.ArgumentParser(prog='wavecomp bag', description='Inspect and repair bags.')
     sub = parser.add_subparsers(dest='command', required=True)
-    p_info = sub.add_parser('info', help='print files, duration, topics, types, counts '
-                                         '(like ros2 bag info)')
+    p_info = sub.add_parser(
+        'info', help='print files, duration, topics, types, counts (like ros2 bag info)'
+    )
     p_info.add_argument('bag', help='bag directory or .mcap file')
     p_rec = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
     p_rec.add_argument('bag', help='bag directory or .mcap file')
-    p_rec.add_argument('--output', '-o', help='write the recovered bag to this new directory '
-                                              '(default: in place)')
-    p_rec.add_argument('--no-keep', action='store_true',
-                       help='delete the damaged file instead of keeping it as <file>.truncated')
+    p_rec.add_argument(
+        '--output', '-o', help='write the recovered bag to this new directory (default: in place)'
+    )
+    p_rec.add_argument(
+        '--no-keep',
+        action='store_true',
+        help='delete the damaged file instead of keeping it as <file>.truncated',
+    )
     p_rec.add_argument('--force', action='store_true', help='rewrite even a complete bag')
     args = parser.parse_args(argv)
     try:
         if args.command == 'info':
             print(format_info(bag_info(args.bag)))
             return 0
-        result = recover_bag(args.bag, args.output, keep_original=not args.no_keep,
-                             force=args.force)
-        if not result.truncated and result.original is None and args.output is None \
-                and not args.force:
+        result = recover_bag(
+            args.bag, args.output, keep_original=not args.no_keep, force=args.force
+        )
+        if (
+            not result.truncated
+            and result.original is None
+            and args.output is None
+            and not args.force
+        ):
             print(f'{result.path}: bag is complete; nothing to recover')
             return 0
         state = f'truncated ({result.error})' if result.truncated else 'complete'
         kept = f'; damaged file kept as {result.original}' if result.original else ''
-        print(f'recovered {result.messages} messages into {result.path} '
-              f'(input was {state}){kept}')
+        print(f'recovered {result.messages} messages into {result.path} (input was {state}){kept}')
         print(format_info(bag_info(result.path)))
         return 0
     except BagError as exc:

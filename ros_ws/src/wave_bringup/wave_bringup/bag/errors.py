@@ -1,4 +1,5 @@
 """The one error class of the bag domain."""
+
 from __future__ import annotations
 
 

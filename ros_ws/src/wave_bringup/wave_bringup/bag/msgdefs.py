@@ -8,6 +8,7 @@ visited in sorted order. Unqualified field types resolve against the package of 
 uses them. Files are found through the ament index (``AMENT_PREFIX_PATH``); without one, the
 running interpreter's prefix is searched (the pip ROS wheels install the .msg files there).
 """
+
 from __future__ import annotations
 
 import importlib
@@ -15,16 +16,31 @@ import json
 import os
 import re
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 from .errors import BagError
 
 #: Primitive field types of the ROS 2 .msg format (rosidl).
-PRIMITIVE_TYPES = frozenset({
-    'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-    'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring',
-})
+PRIMITIVE_TYPES = frozenset(
+    {
+        'bool',
+        'byte',
+        'char',
+        'float32',
+        'float64',
+        'int8',
+        'uint8',
+        'int16',
+        'uint16',
+        'int32',
+        'uint32',
+        'int64',
+        'uint64',
+        'string',
+        'wstring',
+    }
+)
 
 SEPARATOR = '=' * 80
 
@@ -45,6 +61,7 @@ def share_directory(package: str) -> Path:
     """The ``share/<package>`` directory through the ament index (or ``sys.prefix``)."""
     if os.environ.get('AMENT_PREFIX_PATH'):
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
         try:
             return Path(get_package_share_directory(package))
         except PackageNotFoundError:
@@ -56,7 +73,7 @@ def share_directory(package: str) -> Path:
     raise BagError(msg)
 
 
-@lru_cache(maxsize=None)
+@cache
 def msg_text(type_name: str) -> str:
     """The verbatim text of the .msg file of ``type_name``."""
     package, name = split_type(type_name)
@@ -77,8 +94,8 @@ def field_type_of(line: str) -> str | None:
     if not stripped or stripped.startswith('#'):
         return None
     token = stripped.split(None, 1)[0]
-    token = token.split('[', 1)[0]   # arrays: T[], T[N], T[<=N]
-    return token.split('<=', 1)[0]   # bounded strings: string<=N
+    token = token.split('[', 1)[0]  # arrays: T[], T[N], T[<=N]
+    return token.split('<=', 1)[0]  # bounded strings: string<=N
 
 
 def dependencies(text: str, package: str) -> tuple[str, ...]:
@@ -96,7 +113,7 @@ def dependencies(text: str, package: str) -> tuple[str, ...]:
     return tuple(sorted(deps))
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_definition(type_name: str) -> str:
     """Concatenated ``ros2msg`` definition of ``type_name`` (``'pkg/msg/Type'``).
 
@@ -121,7 +138,7 @@ def message_definition(type_name: str) -> str:
     return append(type_name, _MAX_DEPTH)
 
 
-@lru_cache(maxsize=None)
+@cache
 def type_hash(type_name: str) -> str:
     """``RIHS01_…`` type hash of ``type_name`` from its installed type description (.json).
 

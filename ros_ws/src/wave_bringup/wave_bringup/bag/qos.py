@@ -16,9 +16,11 @@ with string enums, durations as ``{sec, nsec}``::
 ``metadata.yaml`` holds that list as a YAML sequence; the MCAP channel metadata
 ``offered_qos_profiles`` holds the same list dumped to a YAML string.
 """
+
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -33,14 +35,29 @@ INFINITE_NS = 2**63 - 1
 _INFINITE = {'sec': INFINITE_NS // 10**9, 'nsec': INFINITE_NS % 10**9}
 # "infinite" as Foxy-era RMW implementations wrote it (rosbag2 maps these to infinite too).
 _FOXY_INFINITE = {(0x7FFFFFFF, 0xFFFFFFFF), (0x7FFFFFFF, 0x7FFFFFFF), (9223372036, 854775807)}
-KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan', 'liveliness',
-        'liveliness_lease_duration', 'avoid_ros_namespace_conventions')
+KEYS = (
+    'history',
+    'depth',
+    'reliability',
+    'durability',
+    'deadline',
+    'lifespan',
+    'liveliness',
+    'liveliness_lease_duration',
+    'avoid_ros_namespace_conventions',
+)
 _ENUMS = {
     'history': ('system_default', 'keep_last', 'keep_all', 'unknown'),
     'reliability': ('system_default', 'reliable', 'best_effort', 'unknown', 'best_available'),
     'durability': ('system_default', 'transient_local', 'volatile', 'unknown', 'best_available'),
-    'liveliness': ('system_default', 'automatic', 'manual_by_node', 'manual_by_topic', 'unknown',
-                   'best_available'),
+    'liveliness': (
+        'system_default',
+        'automatic',
+        'manual_by_node',
+        'manual_by_topic',
+        'unknown',
+        'best_available',
+    ),
 }
 
 
@@ -138,8 +155,13 @@ def qos_from_dict(item: Mapping[str, Any], default_depth: int = 1000) -> QoSProf
     ``unknown``/``system_default`` reliability and durability become reliable/volatile.
     """
     from rclpy.duration import Duration, Infinite
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
+    from rclpy.qos import (
+        DurabilityPolicy,
+        HistoryPolicy,
+        LivelinessPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     q = normalize(item)
 
@@ -147,21 +169,30 @@ def qos_from_dict(item: Mapping[str, Any], default_depth: int = 1000) -> QoSProf
         ns = _ns(value)
         return Infinite if ns >= INFINITE_NS else Duration(nanoseconds=ns)
 
-    reliability = {'reliable': ReliabilityPolicy.RELIABLE,
-                   'best_effort': ReliabilityPolicy.BEST_EFFORT}.get(q['reliability'],
-                                                                    ReliabilityPolicy.RELIABLE)
-    durability = {'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
-                  'volatile': DurabilityPolicy.VOLATILE}.get(q['durability'],
-                                                             DurabilityPolicy.VOLATILE)
-    liveliness = {'automatic': LivelinessPolicy.AUTOMATIC,
-                  'manual_by_topic': LivelinessPolicy.MANUAL_BY_TOPIC}.get(
-                      q['liveliness'], LivelinessPolicy.SYSTEM_DEFAULT)
+    reliability = {
+        'reliable': ReliabilityPolicy.RELIABLE,
+        'best_effort': ReliabilityPolicy.BEST_EFFORT,
+    }.get(q['reliability'], ReliabilityPolicy.RELIABLE)
+    durability = {
+        'transient_local': DurabilityPolicy.TRANSIENT_LOCAL,
+        'volatile': DurabilityPolicy.VOLATILE,
+    }.get(q['durability'], DurabilityPolicy.VOLATILE)
+    liveliness = {
+        'automatic': LivelinessPolicy.AUTOMATIC,
+        'manual_by_topic': LivelinessPolicy.MANUAL_BY_TOPIC,
+    }.get(q['liveliness'], LivelinessPolicy.SYSTEM_DEFAULT)
     depth = q['depth'] if q['history'] == 'keep_last' and q['depth'] > 0 else default_depth
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
-                      durability=durability, deadline=duration(q['deadline']),
-                      lifespan=duration(q['lifespan']), liveliness=liveliness,
-                      liveliness_lease_duration=duration(q['liveliness_lease_duration']),
-                      avoid_ros_namespace_conventions=q['avoid_ros_namespace_conventions'])
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=reliability,
+        durability=durability,
+        deadline=duration(q['deadline']),
+        lifespan=duration(q['lifespan']),
+        liveliness=liveliness,
+        liveliness_lease_duration=duration(q['liveliness_lease_duration']),
+        avoid_ros_namespace_conventions=q['avoid_ros_namespace_conventions'],
+    )
 
 
 def adapt_offer(profiles: Sequence[Mapping[str, Any]], default_depth: int = 1000) -> QoSProfile:
@@ -192,6 +223,8 @@ def adapt_request(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> Q
     reliable = bool(items) and all(p['reliability'] == 'reliable' for p in items)
     latched = bool(items) and all(p['durability'] == 'transient_local' for p in items)
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )

@@ -6,15 +6,17 @@ messages in log-time order. :func:`recover` turns an MCAP whose writer was kille
 no footer, maybe a partial last chunk) into a valid bag again: every record up to the first
 incomplete or corrupt one (chunk CRCs are checked) is rewritten, and metadata.yaml regenerated.
 """
+
 from __future__ import annotations
 
 import heapq
 import os
 import shutil
 import time
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Iterable, Iterator, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import yaml
 from mcap.exceptions import McapError
@@ -27,8 +29,17 @@ from .qos import parse_qos
 from .records import NO_START_NS, BagInfo, BagMessage, FileInfo, TopicInfo
 from .writer import CUSTOM_DATA_RECORD, BagWriter
 
-__all__ = ['BagError', 'Recovery', 'bag_info', 'format_info', 'needs_recovery', 'read_messages',
-           'recover', 'recover_bag', 'storage_files']
+__all__ = [
+    'BagError',
+    'Recovery',
+    'bag_info',
+    'format_info',
+    'needs_recovery',
+    'read_messages',
+    'recover',
+    'recover_bag',
+    'storage_files',
+]
 
 _MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 
@@ -85,15 +96,25 @@ def storage_files(path: str | os.PathLike[str]) -> list[Path]:
 def _info_from_metadata(directory: Path, meta: dict[str, Any]) -> BagInfo:
     try:
         topics = tuple(
-            TopicInfo(t['topic_metadata']['name'], t['topic_metadata']['type'],
-                      t['topic_metadata']['serialization_format'],
-                      tuple(parse_qos(t['topic_metadata'].get('offered_qos_profiles'))),
-                      t['topic_metadata'].get('type_description_hash', ''), int(t['message_count']))
-            for t in meta.get('topics_with_message_count') or [])
+            TopicInfo(
+                t['topic_metadata']['name'],
+                t['topic_metadata']['type'],
+                t['topic_metadata']['serialization_format'],
+                tuple(parse_qos(t['topic_metadata'].get('offered_qos_profiles'))),
+                t['topic_metadata'].get('type_description_hash', ''),
+                int(t['message_count']),
+            )
+            for t in meta.get('topics_with_message_count') or []
+        )
         files = tuple(
-            FileInfo(f['path'], int(f['starting_time']['nanoseconds_since_epoch']),
-                     int(f['duration']['nanoseconds']), int(f['message_count']))
-            for f in meta.get('files') or [])
+            FileInfo(
+                f['path'],
+                int(f['starting_time']['nanoseconds_since_epoch']),
+                int(f['duration']['nanoseconds']),
+                int(f['message_count']),
+            )
+            for f in meta.get('files') or []
+        )
         count = int(meta['message_count'])
         start = int(meta['starting_time']['nanoseconds_since_epoch'])
         duration = int(meta['duration']['nanoseconds'])
@@ -104,14 +125,22 @@ def _info_from_metadata(directory: Path, meta: dict[str, Any]) -> BagInfo:
         raise BagError(msg) from None
     paths = [directory / Path(p).name for p in meta.get('relative_file_paths', [])]
     return BagInfo(
-        path=directory, version=version, storage_identifier=storage, files=files,
+        path=directory,
+        version=version,
+        storage_identifier=storage,
+        files=files,
         size_bytes=sum(p.stat().st_size for p in paths if p.is_file()),
-        start_ns=start, duration_ns=duration, message_count=count, topics=topics,
+        start_ns=start,
+        duration_ns=duration,
+        message_count=count,
+        topics=topics,
         compression_format=str(meta.get('compression_format') or ''),
         compression_mode=str(meta.get('compression_mode') or ''),
         ros_distro=str(meta.get('ros_distro') or ''),
-        custom_data=MappingProxyType({str(k): str(v)
-                                      for k, v in (meta.get('custom_data') or {}).items()}))
+        custom_data=MappingProxyType(
+            {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
+        ),
+    )
 
 
 def _info_from_mcap(directory: Path, files: Sequence[Path]) -> BagInfo:
@@ -129,8 +158,10 @@ def _info_from_mcap(directory: Path, files: Sequence[Path]) -> BagInfo:
             else:
                 why = 'no summary section'
             if summary is None or summary.statistics is None:
-                msg = (f'{path} was not closed ({why}); recover it with '
-                       f'`wavecomp bag recover {directory}`')
+                msg = (
+                    f'{path} was not closed ({why}); recover it with '
+                    f'`wavecomp bag recover {directory}`'
+                )
                 raise BagError(msg)
             stats = summary.statistics
             for cid, ch in summary.channels.items():
@@ -138,28 +169,47 @@ def _info_from_mcap(directory: Path, files: Sequence[Path]) -> BagInfo:
                 n = stats.channel_message_counts.get(cid, 0)
                 old = topics.get(ch.topic)
                 topics[ch.topic] = TopicInfo(
-                    ch.topic, schema.name if schema else '', ch.message_encoding,
+                    ch.topic,
+                    schema.name if schema else '',
+                    ch.message_encoding,
                     tuple(parse_qos(ch.metadata.get('offered_qos_profiles'))),
-                    ch.metadata.get('topic_type_hash', ''), n + (old.message_count if old else 0))
+                    ch.metadata.get('topic_type_hash', ''),
+                    n + (old.message_count if old else 0),
+                )
             start = stats.message_start_time if stats.message_count else NO_START_NS
-            file_infos.append(FileInfo(path.name, start,
-                                       stats.message_end_time - stats.message_start_time
-                                       if stats.message_count else 0, stats.message_count))
+            file_infos.append(
+                FileInfo(
+                    path.name,
+                    start,
+                    stats.message_end_time - stats.message_start_time if stats.message_count else 0,
+                    stats.message_count,
+                )
+            )
             for rec in reader.iter_metadata():
                 if rec.name == CUSTOM_DATA_RECORD:
                     custom.update(rec.metadata)
                 elif rec.name == 'rosbag2' and 'serialized_metadata' in rec.metadata:
                     meta = yaml.safe_load(rec.metadata['serialized_metadata']) or {}
-                    custom.update({str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()})
+                    custom.update(
+                        {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
+                    )
                     distro = str(meta.get('ros_distro') or distro)
     counted = [f for f in file_infos if f.message_count]
     start = min((f.starting_time_ns for f in counted), default=NO_START_NS)
     end = max((f.starting_time_ns + f.duration_ns for f in counted), default=NO_START_NS)
-    return BagInfo(path=directory, version=9, storage_identifier='mcap', files=tuple(file_infos),
-                   size_bytes=sum(p.stat().st_size for p in files), start_ns=start,
-                   duration_ns=end - start, message_count=sum(f.message_count for f in file_infos),
-                   topics=tuple(topics.values()), ros_distro=distro,
-                   custom_data=MappingProxyType(custom))
+    return BagInfo(
+        path=directory,
+        version=9,
+        storage_identifier='mcap',
+        files=tuple(file_infos),
+        size_bytes=sum(p.stat().st_size for p in files),
+        start_ns=start,
+        duration_ns=end - start,
+        message_count=sum(f.message_count for f in file_infos),
+        topics=tuple(topics.values()),
+        ros_distro=distro,
+        custom_data=MappingProxyType(custom),
+    )
 
 
 def bag_info(path: str | os.PathLike[str]) -> BagInfo:
@@ -201,22 +251,30 @@ def format_info(info: BagInfo) -> str:
     label = '{:<19}'.format
     files = [f.path for f in info.files] or ['-']
     lines = [label('Files:') + files[0]] + [label('') + f for f in files[1:]]
-    lines += [label('Bag size:') + _size_text(info.size_bytes),
-              label('Storage id:') + info.storage_identifier,
-              label('ROS Distro:') + (info.ros_distro or '-')]
+    lines += [
+        label('Bag size:') + _size_text(info.size_bytes),
+        label('Storage id:') + info.storage_identifier,
+        label('ROS Distro:') + (info.ros_distro or '-'),
+    ]
     if info.message_count:
-        lines += [label('Duration:') + f'{info.duration_ns // 10**9}.{info.duration_ns % 10**9:09d}s',
-                  label('Start:') + _time_text(info.start_ns),
-                  label('End:') + _time_text(info.end_ns)]
+        lines += [
+            label('Duration:') + f'{info.duration_ns // 10**9}.{info.duration_ns % 10**9:09d}s',
+            label('Start:') + _time_text(info.start_ns),
+            label('End:') + _time_text(info.end_ns),
+        ]
     else:
         lines += [label('Duration:') + '0.000000000s', label('Start:') + '-', label('End:') + '-']
     lines.append(label('Messages:') + str(info.message_count))
     width = max((len(t.name) for t in info.topics), default=0)
     tw = max((len(t.type) for t in info.topics), default=0)
-    rows = [f'Topic: {t.name:<{width}} | Type: {t.type:<{tw}} | Count: {t.message_count} | '
-            f'Serialization Format: {t.serialization_format}' for t in info.topics]
-    lines += [label('Topic information:' if i == 0 else '') + r for i, r in enumerate(rows)] or \
-        [label('Topic information:')]
+    rows = [
+        f'Topic: {t.name:<{width}} | Type: {t.type:<{tw}} | Count: {t.message_count} | '
+        f'Serialization Format: {t.serialization_format}'
+        for t in info.topics
+    ]
+    lines += [label('Topic information:' if i == 0 else '') + r for i, r in enumerate(rows)] or [
+        label('Topic information:')
+    ]
     lines += [label('Service:') + '0', label('Service information:').rstrip()]
     if info.compression_format or info.compression_mode:
         lines.append(label('Compression:') + f'{info.compression_format} ({info.compression_mode})')
@@ -225,8 +283,12 @@ def format_info(info: BagInfo) -> str:
     return '\n'.join(lines)
 
 
-def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = None,
-                  start_ns: int | None = None, end_ns: int | None = None) -> Iterator[BagMessage]:
+def read_messages(
+    path: str | os.PathLike[str],
+    topics: Iterable[str] | None = None,
+    start_ns: int | None = None,
+    end_ns: int | None = None,
+) -> Iterator[BagMessage]:
     """Messages of a bag in log-time order (ties: file order), with type names.
 
     Args:
@@ -248,10 +310,18 @@ def read_messages(path: str | os.PathLike[str], topics: Iterable[str] | None = N
                     msg = f'{path} was not closed (no summary); run `wavecomp bag recover {path}`'
                     raise BagError(msg)
                 for schema, channel, message in reader.iter_messages(
-                        topics=None if wanted is None else sorted(wanted), log_time_order=True,
-                        starting_at=start_ns, ending_before=end_ns):
-                    yield BagMessage(channel.topic, schema.name if schema else '',
-                                     message.data, message.log_time, message.publish_time)
+                    topics=None if wanted is None else sorted(wanted),
+                    log_time_order=True,
+                    starting_at=start_ns,
+                    ending_before=end_ns,
+                ):
+                    yield BagMessage(
+                        channel.topic,
+                        schema.name if schema else '',
+                        message.data,
+                        message.log_time,
+                        message.publish_time,
+                    )
             except (McapError, ValueError, OSError) as exc:
                 msg = f'{path}: cannot read messages: {exc!r}'
                 raise BagError(msg) from None
@@ -288,15 +358,16 @@ def needs_recovery(path: str | os.PathLike[str]) -> bool:
 class Recovery(NamedTuple):
     """Outcome of :func:`recover_bag`."""
 
-    path: Path            # the (recovered) bag directory
-    messages: int         # messages in the recovered bag
-    truncated: bool       # the input ended before its footer (killed writer)
-    error: str            # why reading stopped ('' if the input was complete)
+    path: Path  # the (recovered) bag directory
+    messages: int  # messages in the recovered bag
+    truncated: bool  # the input ended before its footer (killed writer)
+    error: str  # why reading stopped ('' if the input was complete)
     original: Path | None  # where the damaged input was kept (None: removed or untouched)
 
 
-def _scan(path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Message],
-                                dict[str, str], bool, str]:
+def _scan(
+    path: Path,
+) -> tuple[dict[int, Schema], dict[int, Channel], list[Message], dict[str, str], bool, str]:
     """Read every intact record of an MCAP file up to the first incomplete/corrupt one."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
@@ -317,8 +388,9 @@ def _scan(path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Messa
                         custom.update(rec.metadata)
                     elif rec.name == 'rosbag2' and 'serialized_metadata' in rec.metadata:
                         meta = yaml.safe_load(rec.metadata['serialized_metadata']) or {}
-                        custom.update({str(k): str(v)
-                                       for k, v in (meta.get('custom_data') or {}).items()})
+                        custom.update(
+                            {str(k): str(v) for k, v in (meta.get('custom_data') or {}).items()}
+                        )
                 elif isinstance(rec, Footer):
                     complete = True
         except Exception as exc:  # noqa: BLE001 - any decoding failure ends the intact prefix
@@ -326,8 +398,13 @@ def _scan(path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Messa
     return schemas, channels, messages, custom, complete, error
 
 
-def recover_bag(path: str | os.PathLike[str], output: str | os.PathLike[str] | None = None,
-                *, keep_original: bool = True, force: bool = False) -> Recovery:
+def recover_bag(
+    path: str | os.PathLike[str],
+    output: str | os.PathLike[str] | None = None,
+    *,
+    keep_original: bool = True,
+    force: bool = False,
+) -> Recovery:
     """Rebuild a valid bag from an MCAP whose writer died (e.g. SIGKILL of the recorder).
 
     Every schema, channel and message up to the first incomplete or corrupt record (chunk CRCs
@@ -369,10 +446,14 @@ def recover_bag(path: str | os.PathLike[str], output: str | os.PathLike[str] | N
             schema = schemas.get(ch.schema_id)
             if schema is None:
                 continue  # a channel without its schema cannot be decoded: skip it
-            writer.add_topic(ch.topic, schema.name, ch.metadata.get('offered_qos_profiles', ''),
-                             ch.metadata.get('topic_type_hash', ''),
-                             serialization_format=ch.message_encoding,
-                             definition=schema.data.decode('utf-8', 'replace'))
+            writer.add_topic(
+                ch.topic,
+                schema.name,
+                ch.metadata.get('offered_qos_profiles', ''),
+                ch.metadata.get('topic_type_hash', ''),
+                serialization_format=ch.message_encoding,
+                definition=schema.data.decode('utf-8', 'replace'),
+            )
             by_topic[cid] = ch.topic
         written = 0
         for m in messages:
@@ -386,7 +467,9 @@ def recover_bag(path: str | os.PathLike[str], output: str | os.PathLike[str] | N
         return Recovery(target, written, not complete, error, None)
     kept: Path | None = None
     if keep_original:
-        kept = source.with_name(source.name + '.truncated' if not complete else source.name + '.orig')
+        kept = source.with_name(
+            source.name + '.truncated' if not complete else source.name + '.orig'
+        )
         os.replace(source, kept)
     else:
         source.unlink()
@@ -396,7 +479,11 @@ def recover_bag(path: str | os.PathLike[str], output: str | os.PathLike[str] | N
     return Recovery(directory, written, not complete, error, kept)
 
 
-def recover(path: str | os.PathLike[str], output: str | os.PathLike[str] | None = None,
-            *, keep_original: bool = True) -> Path:
+def recover(
+    path: str | os.PathLike[str],
+    output: str | os.PathLike[str] | None = None,
+    *,
+    keep_original: bool = True,
+) -> Path:
     """:func:`recover_bag`, returning the recovered bag directory."""
     return recover_bag(path, output, keep_original=keep_original).path

@@ -1,10 +1,12 @@
 """Immutable records describing a bag: topics, files and the whole bag (``ros2 bag info``)."""
+
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Mapping, NamedTuple
+from typing import Any, NamedTuple
 
 #: ``starting_time`` rosbag2 writes for a bag without messages (``time_point::max()``).
 NO_START_NS = 2**63 - 1

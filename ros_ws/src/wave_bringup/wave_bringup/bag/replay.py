@@ -15,14 +15,16 @@ does what ``ros2 bag play`` does:
 
 :func:`replay_bag` is the same for in-process use (pass a node or a context).
 """
+
 from __future__ import annotations
 
 import argparse
 import sys
 import threading
 import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 from .errors import BagError
 from .msgdefs import message_class
@@ -67,12 +69,23 @@ def parse_remaps(items: Iterable[str]) -> dict[str, str]:
     return out
 
 
-def replay_bag(node_or_context: Node | Context, bag: str, *, topics: Iterable[str] | None = None,
-               rate: float = 1.0, loop: bool = False, clock: bool = False, start_s: float = 0.0,
-               remap: Mapping[str, str] | None = None, wait_for_subscribers_s: float = 0.0,
-               delay_s: float = 0.0, depth: int = 1000, ready: Callable[[], bool] | None = None,
-               progress: Callable[[float, float, int], None] | None = None,
-               stop: threading.Event | None = None) -> ReplayStats:
+def replay_bag(
+    node_or_context: Node | Context,
+    bag: str,
+    *,
+    topics: Iterable[str] | None = None,
+    rate: float = 1.0,
+    loop: bool = False,
+    clock: bool = False,
+    start_s: float = 0.0,
+    remap: Mapping[str, str] | None = None,
+    wait_for_subscribers_s: float = 0.0,
+    delay_s: float = 0.0,
+    depth: int = 1000,
+    ready: Callable[[], bool] | None = None,
+    progress: Callable[[float, float, int], None] | None = None,
+    stop: threading.Event | None = None,
+) -> ReplayStats:
     """Publish the messages of ``bag`` with their recorded timing (blocks until done).
 
     Args:
@@ -116,8 +129,11 @@ def replay_bag(node_or_context: Node | Context, bag: str, *, topics: Iterable[st
         msg = f'{bag}: no topic(s) {unknown}; the bag has {sorted(t.name for t in info.topics)}'
         raise BagError(msg)
     own_node = not isinstance(node_or_context, RosNode)
-    node: RosNode = (RosNode('replay', context=node_or_context, start_parameter_services=False)
-                     if own_node else node_or_context)
+    node: RosNode = (
+        RosNode('replay', context=node_or_context, start_parameter_services=False)
+        if own_node
+        else node_or_context
+    )
     pubs: dict[str, Any] = {}
     skipped: list[str] = []
     clock_pub = None
@@ -135,13 +151,19 @@ def replay_bag(node_or_context: Node | Context, bag: str, *, topics: Iterable[st
             pubs[t.name] = node.create_publisher(cls, remap.get(t.name, t.name), qos)
         if clock:
             from rosgraph_msgs.msg import Clock
+
             clock_pub = node.create_publisher(Clock, remap.get(CLOCK_TOPIC, CLOCK_TOPIC), CLOCK_QOS)
-        _wait_for_subscribers([*pubs.values(), *([clock_pub] if clock_pub else [])],
-                              wait_for_subscribers_s, stop, ready)
+        _wait_for_subscribers(
+            [*pubs.values(), *([clock_pub] if clock_pub else [])],
+            wait_for_subscribers_s,
+            stop,
+            ready,
+        )
         if delay_s > 0:
             _sleep_until(time.perf_counter() + delay_s, stop)
-        return _play(info, bag, pubs, clock_pub, rate, loop, start_s, progress, stop,
-                     tuple(skipped))
+        return _play(
+            info, bag, pubs, clock_pub, rate, loop, start_s, progress, stop, tuple(skipped)
+        )
     finally:
         for pub in pubs.values():
             node.destroy_publisher(pub)
@@ -151,8 +173,12 @@ def replay_bag(node_or_context: Node | Context, bag: str, *, topics: Iterable[st
             node.destroy_node()
 
 
-def _wait_for_subscribers(pubs: Sequence[Any], timeout_s: float, stop: threading.Event | None,
-                          ready: Callable[[], bool] | None = None) -> bool:
+def _wait_for_subscribers(
+    pubs: Sequence[Any],
+    timeout_s: float,
+    stop: threading.Event | None,
+    ready: Callable[[], bool] | None = None,
+) -> bool:
     """Wait until every publisher has a subscription, then ``SETTLE_S`` more; True if matched.
 
     A publisher counts a subscription when its side of discovery is done; the subscription may
@@ -184,9 +210,18 @@ def _sleep_until(target: float, stop: threading.Event | None) -> bool:
             time.sleep(min(left, 0.1))
 
 
-def _play(info: Any, bag: str, pubs: Mapping[str, Any], clock_pub: Any, rate: float, loop: bool,
-          start_s: float, progress: Callable[[float, float, int], None] | None,
-          stop: threading.Event | None, skipped: tuple[str, ...]) -> ReplayStats:
+def _play(
+    info: Any,
+    bag: str,
+    pubs: Mapping[str, Any],
+    clock_pub: Any,
+    rate: float,
+    loop: bool,
+    start_s: float,
+    progress: Callable[[float, float, int], None] | None,
+    stop: threading.Event | None,
+    skipped: tuple[str, ...],
+) -> ReplayStats:
     from rosgraph_msgs.msg import Clock
 
     from wavecomp_common.time_utils import ns_to_stamp
@@ -207,8 +242,15 @@ def _play(info: Any, bag: str, pubs: Mapping[str, Any], clock_pub: Any, rate: fl
                 first = m.log_time
                 t_start = next_progress = time.perf_counter()
             if not _sleep_until(t_start + (m.log_time - first) / 1e9 / rate, stop):
-                return ReplayStats(sum(counts.values()), counts, n_clock, loops,
-                                   time.perf_counter() - wall0, total_s, skipped)
+                return ReplayStats(
+                    sum(counts.values()),
+                    counts,
+                    n_clock,
+                    loops,
+                    time.perf_counter() - wall0,
+                    total_s,
+                    skipped,
+                )
             if clock_pub is not None and m.log_time != last_clock:
                 msg = Clock()
                 ns_to_stamp(m.log_time, msg.clock)
@@ -224,31 +266,47 @@ def _play(info: Any, bag: str, pubs: Mapping[str, Any], clock_pub: Any, rate: fl
             progress(total_s, total_s, sum(counts.values()))
         if not loop or (stop is not None and stop.is_set()) or first is None:
             break
-    return ReplayStats(sum(counts.values()), counts, n_clock, loops, time.perf_counter() - wall0,
-                       total_s, skipped)
+    return ReplayStats(
+        sum(counts.values()), counts, n_clock, loops, time.perf_counter() - wall0, total_s, skipped
+    )
 
 
 def replay_main(argv: Sequence[str] | None = None) -> int:
     """``wavecomp replay BAG [--topics …] [--rate X] [--loop] [--clock] [--start S] [--remap a:=b]
     [--domain-id N] [--wait-for-subscribers S] [--delay S] [--quiet]``; exit code 0/1/2."""
-    parser = argparse.ArgumentParser(prog='wavecomp replay',
-                                     description='Publish a recorded bag (like ros2 bag play).')
+    parser = argparse.ArgumentParser(
+        prog='wavecomp replay', description='Publish a recorded bag (like ros2 bag play).'
+    )
     parser.add_argument('bag', help='bag directory or .mcap file')
     parser.add_argument('--topics', nargs='+', metavar='TOPIC', help='replay only these topics')
     parser.add_argument('--rate', type=float, default=1.0, help='speed factor (default 1.0)')
     parser.add_argument('--loop', action='store_true', help='replay again and again')
-    parser.add_argument('--clock', action='store_true',
-                        help='publish /clock at the recorded message times')
-    parser.add_argument('--start', type=float, default=0.0, metavar='S',
-                        help='skip the first S seconds of the bag')
-    parser.add_argument('--remap', nargs='+', default=[], metavar='FROM:=TO',
-                        help='publish topic FROM as TO')
-    parser.add_argument('--domain-id', type=int, metavar='N',
-                        help='ROS domain id (default: $ROS_DOMAIN_ID)')
-    parser.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='S',
-                        help='wait up to S seconds until every topic has a subscriber')
-    parser.add_argument('--delay', type=float, default=0.0, metavar='S',
-                        help='sleep S seconds before the first message (discovery)')
+    parser.add_argument(
+        '--clock', action='store_true', help='publish /clock at the recorded message times'
+    )
+    parser.add_argument(
+        '--start', type=float, default=0.0, metavar='S', help='skip the first S seconds of the bag'
+    )
+    parser.add_argument(
+        '--remap', nargs='+', default=[], metavar='FROM:=TO', help='publish topic FROM as TO'
+    )
+    parser.add_argument(
+        '--domain-id', type=int, metavar='N', help='ROS domain id (default: $ROS_DOMAIN_ID)'
+    )
+    parser.add_argument(
+        '--wait-for-subscribers',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='wait up to S seconds until every topic has a subscriber',
+    )
+    parser.add_argument(
+        '--delay',
+        type=float,
+        default=0.0,
+        metavar='S',
+        help='sleep S seconds before the first message (discovery)',
+    )
     parser.add_argument('--quiet', action='store_true', help='no progress output')
     args = parser.parse_args(argv)
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
@@ -264,8 +322,12 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
 
     def progress(done: float, total: float, n: int) -> None:
         if not args.quiet:
-            print(f'\r[replay] {done:8.2f} / {total:.2f} s  {n} messages', end='',
-                  file=sys.stderr, flush=True)
+            print(
+                f'\r[replay] {done:8.2f} / {total:.2f} s  {n} messages',
+                end='',
+                file=sys.stderr,
+                flush=True,
+            )
 
     ctx = Context()
     kwargs: dict[str, Any] = {'context': ctx, 'signal_handler_options': SignalHandlerOptions.NO}
@@ -274,10 +336,20 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     rclpy.init(**kwargs)
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        stats = replay_bag(ctx, args.bag, topics=args.topics, rate=args.rate, loop=args.loop,
-                           clock=args.clock, start_s=args.start, remap=parse_remaps(args.remap),
-                           wait_for_subscribers_s=args.wait_for_subscribers, delay_s=args.delay,
-                           progress=None if args.quiet else progress, stop=stop)
+        stats = replay_bag(
+            ctx,
+            args.bag,
+            topics=args.topics,
+            rate=args.rate,
+            loop=args.loop,
+            clock=args.clock,
+            start_s=args.start,
+            remap=parse_remaps(args.remap),
+            wait_for_subscribers_s=args.wait_for_subscribers,
+            delay_s=args.delay,
+            progress=None if args.quiet else progress,
+            stop=stop,
+        )
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1
@@ -287,10 +359,14 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         rclpy.try_shutdown(context=ctx)
     if not args.quiet:
         print(file=sys.stderr)
-    print(f'replayed {stats.messages} messages on {len(stats.counts)} topics in '
-          f'{stats.wall_s:.2f} s wall ({stats.bag_s:.2f} s of bag, rate {args.rate}, '
-          f'{stats.loops} pass(es)' + (f', {stats.clock_messages} /clock' if args.clock else '')
-          + ')' + ('; interrupted' if stop.is_set() else ''))
+    print(
+        f'replayed {stats.messages} messages on {len(stats.counts)} topics in '
+        f'{stats.wall_s:.2f} s wall ({stats.bag_s:.2f} s of bag, rate {args.rate}, '
+        f'{stats.loops} pass(es)'
+        + (f', {stats.clock_messages} /clock' if args.clock else '')
+        + ')'
+        + ('; interrupted' if stop.is_set() else '')
+    )
     return 0
 
 

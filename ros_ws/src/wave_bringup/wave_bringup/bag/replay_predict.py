@@ -19,6 +19,7 @@ For each predictor in turn, on a private ROS domain:
 Every predictor gets byte-identical input: the SHA-256 of the bytes actually published is
 recorded per predictor and checked to equal the bag's; the league table prints it.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -30,9 +31,10 @@ import struct
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -55,13 +57,13 @@ NodeFactory = Callable[[Any, list[Any]], Any]
 class ReplayInput:
     """What is replayed into every predictor, and the truth it is scored against."""
 
-    messages: tuple[BagMessage, ...]   # the input topic, log-time order
-    stamps_ns: np.ndarray              # (n,) header stamps of the inputs
-    sha256: str                        # of the concatenated input bytes
-    truth_t_s: np.ndarray              # (n_t,) truth stamps [s], increasing
-    truth_hrp: np.ndarray              # (n_t, 3) heave [m], roll, pitch [rad]
-    truth_messages: tuple[BagMessage, ...] = ()   # /deck/pose_true as recorded (replayed too)
-    run_predictor: str = ''            # the predictor of the recorded run (custom_data)
+    messages: tuple[BagMessage, ...]  # the input topic, log-time order
+    stamps_ns: np.ndarray  # (n,) header stamps of the inputs
+    sha256: str  # of the concatenated input bytes
+    truth_t_s: np.ndarray  # (n_t,) truth stamps [s], increasing
+    truth_hrp: np.ndarray  # (n_t, 3) heave [m], roll, pitch [rad]
+    truth_messages: tuple[BagMessage, ...] = ()  # /deck/pose_true as recorded (replayed too)
+    run_predictor: str = ''  # the predictor of the recorded run (custom_data)
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,11 @@ class PredictorScore:
 
     predictor: str
     horizons_s: tuple[float, ...]
-    nrmse: Mapping[str, tuple[float, ...]]   # dof -> per horizon
+    nrmse: Mapping[str, tuple[float, ...]]  # dof -> per horizon
     inputs: int
     answers: int
     misses: int
-    input_sha256: str                        # of the bytes published to this predictor
+    input_sha256: str  # of the bytes published to this predictor
     wall_s: float
     error: str = ''
     n_scored: tuple[int, ...] = field(default=())
@@ -90,15 +92,21 @@ def _pose_hrp(msgs: Sequence[Any]) -> tuple[np.ndarray, np.ndarray]:
 
     if not msgs:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    t = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs],
-                 dtype=np.int64)
-    q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
-                   m.pose.orientation.w] for m in msgs], dtype=float)
+    t = np.array(
+        [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs], dtype=np.int64
+    )
+    q = np.array(
+        [
+            [m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w]
+            for m in msgs
+        ],
+        dtype=float,
+    )
     z = np.array([m.pose.position.z for m in msgs], dtype=float)
     ok = np.linalg.norm(q, axis=1) > 1e-9
     rpy = np.full((len(msgs), 3), np.nan)
     if ok.any():
-        rpy[ok] = Rotation.from_quat(q[ok]).as_euler('xyz')   # REP-103, as wavecomp_common.pose
+        rpy[ok] = Rotation.from_quat(q[ok]).as_euler('xyz')  # REP-103, as wavecomp_common.pose
     return t, np.column_stack([z, rpy[:, 0], rpy[:, 1]])
 
 
@@ -123,15 +131,29 @@ def load_input(bag: str | os.PathLike[str]) -> ReplayInput:
     tt, hrp = _pose_hrp([deserialize_message(m.data, PoseStamped) for m in truth])
     order = np.argsort(tt, kind='stable')
     tt, hrp = tt[order], hrp[order]
-    keep = np.concatenate([[True], np.diff(tt) > 0]) & np.all(np.isfinite(hrp), axis=1) \
-        if tt.size else np.zeros(0, dtype=bool)
+    keep = (
+        np.concatenate([[True], np.diff(tt) > 0]) & np.all(np.isfinite(hrp), axis=1)
+        if tt.size
+        else np.zeros(0, dtype=bool)
+    )
     digest = hashlib.sha256(b''.join(m.data for m in inputs)).hexdigest()
-    return ReplayInput(tuple(inputs), stamps, digest, tt[keep] / 1e9, hrp[keep], tuple(truth),
-                       info.custom_data.get('predictor', ''))
+    return ReplayInput(
+        tuple(inputs),
+        stamps,
+        digest,
+        tt[keep] / 1e9,
+        hrp[keep],
+        tuple(truth),
+        info.custom_data.get('predictor', ''),
+    )
 
 
-def run_params(bag: str | os.PathLike[str], data: ReplayInput, predictor: str = '',
-               overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def run_params(
+    bag: str | os.PathLike[str],
+    data: ReplayInput,
+    predictor: str = '',
+    overrides: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Parameters of a replayed predictor node, from the run's ``params/predictor.yaml``.
 
     The run's own predictor (``custom_data['predictor']``) gets all of its parameters back (so
@@ -148,10 +170,15 @@ def run_params(bag: str | os.PathLike[str], data: ReplayInput, predictor: str = 
     path = directory / 'params' / 'predictor.yaml'
     if path.is_file():
         doc = yaml.safe_load(path.read_text()) or {}
-        for section in doc.values():   # {node_name: {ros__parameters: {...}}}
+        for section in doc.values():  # {node_name: {ros__parameters: {...}}}
             if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-                params.update({k: v for k, v in section['ros__parameters'].items()
-                               if (keep_all or k in COMMON_PARAMS) and k != 'use_sim_time'})
+                params.update(
+                    {
+                        k: v
+                        for k, v in section['ros__parameters'].items()
+                        if (keep_all or k in COMMON_PARAMS) and k != 'use_sim_time'
+                    }
+                )
     if 'sample_dt_s' not in params and data.stamps_ns.size > 1:
         params['sample_dt_s'] = float(np.median(np.diff(data.stamps_ns))) / 1e9
     params.update(overrides or {})
@@ -162,6 +189,7 @@ def inprocess_factory(name: str) -> NodeFactory | None:
     """In-process constructor of predictor ``name`` from :mod:`wave_predictor.nodes` (or None)."""
     try:
         import importlib
+
         mod = importlib.import_module('wave_predictor.nodes')
     except ImportError:
         return None
@@ -189,10 +217,16 @@ def _subscriptions_matched(node: Any) -> bool:
     return bool(subs) and all(s.get_publisher_count() > 0 for s in subs)
 
 
-def run_predictor(data: ReplayInput, name: str, params: Mapping[str, Any], *,
-                  factory: NodeFactory | None = None, mode: str = 'auto',
-                  timeout_s: float = 2.0, max_misses: int = 20
-                  ) -> tuple[list[tuple[int, bytes]], PredictorScore]:
+def run_predictor(
+    data: ReplayInput,
+    name: str,
+    params: Mapping[str, Any],
+    *,
+    factory: NodeFactory | None = None,
+    mode: str = 'auto',
+    timeout_s: float = 2.0,
+    max_misses: int = 20,
+) -> tuple[list[tuple[int, bytes]], PredictorScore]:
     """Replay ``data`` into predictor ``name`` in lockstep; returns its Paths and a bare score.
 
     Returns:
@@ -239,9 +273,12 @@ def run_predictor(data: ReplayInput, name: str, params: Mapping[str, Any], *,
                 executor.add_node(pred_node)
             else:
                 args = [a for k, v in all_params.items() for a in ('-p', f'{k}:={_ros_arg(v)}')]
-                proc = subprocess.Popen([str(_executable(name)), '--ros-args', *args],
-                                        env=dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id)),
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                proc = subprocess.Popen(
+                    [str(_executable(name)), '--ros-args', *args],
+                    env=dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id)),
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.DEVNULL,
+                )
             harness = Node('replay_predict', context=ctx)
             executor.add_node(harness)
             clock_pub = harness.create_publisher(Clock, '/clock', CLOCK_QOS)
@@ -249,20 +286,25 @@ def run_predictor(data: ReplayInput, name: str, params: Mapping[str, Any], *,
             in_pub = harness.create_publisher(pose_cls, INPUT_TOPIC, DATA_QOS)
             truth_pub = harness.create_publisher(pose_cls, TRUTH_TOPIC, DATA_QOS)
 
-            def on_path(data: bytes) -> None:   # raw: parsed later, outside the lockstep loop
+            def on_path(data: bytes) -> None:  # raw: parsed later, outside the lockstep loop
                 answers.setdefault(path_stamp_ns(data), data)
 
-            out_sub = harness.create_subscription(PathMsg, OUTPUT_TOPIC, on_path, DATA_QOS,
-                                                  raw=True)
+            out_sub = harness.create_subscription(
+                PathMsg, OUTPUT_TOPIC, on_path, DATA_QOS, raw=True
+            )
 
             def matched() -> bool:
                 if in_pub.get_subscription_count() == 0 or out_sub.get_publisher_count() == 0:
                     return False
                 return pred_node is None or _subscriptions_matched(pred_node)
 
-            _spin_until(executor, matched, 30.0 if proc is not None else 10.0,
-                        f'{name}: the predictor did not connect to {INPUT_TOPIC}/{OUTPUT_TOPIC}')
-            if pred_node is None:   # the subscriber side of discovery: give it time
+            _spin_until(
+                executor,
+                matched,
+                30.0 if proc is not None else 10.0,
+                f'{name}: the predictor did not connect to {INPUT_TOPIC}/{OUTPUT_TOPIC}',
+            )
+            if pred_node is None:  # the subscriber side of discovery: give it time
                 _spin_until(executor, lambda: False, SETTLE_S * 4, '', raise_=False)
             truth = data.truth_messages
             j = 0
@@ -271,14 +313,15 @@ def run_predictor(data: ReplayInput, name: str, params: Mapping[str, Any], *,
                 clock = Clock()
                 ns_to_stamp(stamp, clock.clock)
                 clock_pub.publish(clock)
-                while j < len(truth) and truth[j].log_time <= m.log_time:   # the same tick's truth
+                while j < len(truth) and truth[j].log_time <= m.log_time:  # the same tick's truth
                     truth_pub.publish(truth[j].data)
                     j += 1
                 in_pub.publish(m.data)
                 sha.update(m.data)
                 published += 1
-                if not _spin_until(executor, lambda s=stamp: s in answers, timeout_s, '',
-                                   raise_=False):
+                if not _spin_until(
+                    executor, lambda s=stamp: s in answers, timeout_s, '', raise_=False
+                ):
                     misses += 1
                     if misses >= max_misses and not answers:
                         msg = f'{name}: no answer to the first {misses} inputs'
@@ -298,8 +341,9 @@ def run_predictor(data: ReplayInput, name: str, params: Mapping[str, Any], *,
                     proc.kill()
             rclpy.try_shutdown(context=ctx)
     paths = [(int(s), answers[int(s)]) for s in data.stamps_ns if int(s) in answers]
-    score = PredictorScore(name, (), {}, published, len(paths), misses, sha.hexdigest(),
-                           time.perf_counter() - t0)
+    score = PredictorScore(
+        name, (), {}, published, len(paths), misses, sha.hexdigest(), time.perf_counter() - t0
+    )
     return paths, score
 
 
@@ -311,8 +355,9 @@ def _ros_arg(value: Any) -> str:
     return str(value)
 
 
-def _spin_until(executor: Any, cond: Callable[[], bool], timeout_s: float, what: str,
-                raise_: bool = True) -> bool:
+def _spin_until(
+    executor: Any, cond: Callable[[], bool], timeout_s: float, what: str, raise_: bool = True
+) -> bool:
     end = time.monotonic() + timeout_s
     while not cond():
         if time.monotonic() > end:
@@ -359,8 +404,9 @@ def path_arrays(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return stamps, values[:, :3], values[:, 3:]
 
 
-def forecasts(paths: Sequence[tuple[int, bytes]], horizons_s: Sequence[float]
-              ) -> tuple[np.ndarray, np.ndarray]:
+def forecasts(
+    paths: Sequence[tuple[int, bytes]], horizons_s: Sequence[float]
+) -> tuple[np.ndarray, np.ndarray]:
     """Origins [s] (n,) and forecasts (n, k, 3) of serialized Paths at each horizon (NaN if absent).
 
     The forecast at ``h`` is the pose stamped ``t + h`` (within half a path step).
@@ -388,20 +434,26 @@ def forecasts(paths: Sequence[tuple[int, bytes]], horizons_s: Sequence[float]
         ok = np.linalg.norm(q, axis=1) > 1e-9
         rpy = np.full((len(where), 3), np.nan)
         if ok.any():
-            rpy[ok] = Rotation.from_quat(q[ok]).as_euler('xyz')   # REP-103
+            rpy[ok] = Rotation.from_quat(q[ok]).as_euler('xyz')  # REP-103
         rows = np.column_stack([np.array(z_sel), rpy[:, 0], rpy[:, 1]])
         ii, jj = np.array(where).T
         out[ii, jj] = rows
     return origin / 1e9, out
 
 
-def score(data: ReplayInput, paths: Sequence[tuple[int, bytes]], horizons_s: Sequence[float],
-          warmup_fraction: float) -> tuple[dict[str, tuple[float, ...]], tuple[int, ...]]:
+def score(
+    data: ReplayInput,
+    paths: Sequence[tuple[int, bytes]],
+    horizons_s: Sequence[float],
+    warmup_fraction: float,
+) -> tuple[dict[str, tuple[float, ...]], tuple[int, ...]]:
     """NRMSE per dof and horizon, and the number of scored forecasts per horizon."""
     t, pred = forecasts(paths, horizons_s)
     if data.stamps_ns.size:
-        t_warm = data.stamps_ns[min(int(warmup_fraction * data.stamps_ns.size),
-                                    data.stamps_ns.size - 1)] / 1e9
+        t_warm = (
+            data.stamps_ns[min(int(warmup_fraction * data.stamps_ns.size), data.stamps_ns.size - 1)]
+            / 1e9
+        )
     else:
         t_warm = math.inf
     nrmse: dict[str, list[float]] = {d: [] for d in DOFS}
@@ -409,11 +461,16 @@ def score(data: ReplayInput, paths: Sequence[tuple[int, bytes]], horizons_s: Seq
     tt = data.truth_t_s
     for j, h in enumerate(horizons_s):
         tq = t + h
-        inside = (t >= t_warm) & (tq >= tt[0]) & (tq <= tt[-1]) if tt.size > 1 else \
-            np.zeros(t.size, dtype=bool)
+        inside = (
+            (t >= t_warm) & (tq >= tt[0]) & (tq <= tt[-1])
+            if tt.size > 1
+            else np.zeros(t.size, dtype=bool)
+        )
         n_ok = 0
         for d, dof in enumerate(DOFS):
-            truth = np.interp(tq, tt, data.truth_hrp[:, d]) if tt.size > 1 else np.full(t.size, np.nan)
+            truth = (
+                np.interp(tq, tt, data.truth_hrp[:, d]) if tt.size > 1 else np.full(t.size, np.nan)
+            )
             ok = inside & np.isfinite(pred[:, j, d]) & np.isfinite(truth)
             n_ok = max(n_ok, int(ok.sum()))
             if ok.sum() < 2:
@@ -426,12 +483,18 @@ def score(data: ReplayInput, paths: Sequence[tuple[int, bytes]], horizons_s: Seq
     return {d: tuple(v) for d, v in nrmse.items()}, tuple(counts)
 
 
-def replay_predict(bag: str | os.PathLike[str], predictors: Sequence[str],
-                   horizons_s: Sequence[float] = DEFAULT_HORIZONS_S, *,
-                   warmup_fraction: float = 0.5, params: Mapping[str, Any] | None = None,
-                   factories: Mapping[str, NodeFactory] | None = None, mode: str = 'auto',
-                   timeout_s: float = 2.0,
-                   progress: Callable[[str], None] | None = None) -> list[PredictorScore]:
+def replay_predict(
+    bag: str | os.PathLike[str],
+    predictors: Sequence[str],
+    horizons_s: Sequence[float] = DEFAULT_HORIZONS_S,
+    *,
+    warmup_fraction: float = 0.5,
+    params: Mapping[str, Any] | None = None,
+    factories: Mapping[str, NodeFactory] | None = None,
+    mode: str = 'auto',
+    timeout_s: float = 2.0,
+    progress: Callable[[str], None] | None = None,
+) -> list[PredictorScore]:
     """Replay one recorded run into each predictor in turn and score it (see module docstring).
 
     Args:
@@ -465,18 +528,48 @@ def replay_predict(bag: str | os.PathLike[str], predictors: Sequence[str],
             progress(f'{name}: replaying {len(data.messages)} inputs ...')
         factory = (factories or {}).get(name)
         try:
-            paths, bare = run_predictor(data, name, run_params(bag, data, name, params),
-                                        factory=factory, mode=mode, timeout_s=timeout_s)
+            paths, bare = run_predictor(
+                data,
+                name,
+                run_params(bag, data, name, params),
+                factory=factory,
+                mode=mode,
+                timeout_s=timeout_s,
+            )
         except BagError as exc:
-            results.append(PredictorScore(name, hs, {d: (math.nan,) * len(hs) for d in DOFS},
-                                          0, 0, 0, '', 0.0, str(exc), (0,) * len(hs)))
+            results.append(
+                PredictorScore(
+                    name,
+                    hs,
+                    {d: (math.nan,) * len(hs) for d in DOFS},
+                    0,
+                    0,
+                    0,
+                    '',
+                    0.0,
+                    str(exc),
+                    (0,) * len(hs),
+                )
+            )
             continue
         if bare.input_sha256 != data.sha256:
             msg = f'{name}: replayed input differs from the bag ({bare.input_sha256} != {data.sha256})'
             raise BagError(msg)
         nrmse, counts = score(data, paths, hs, warmup_fraction)
-        results.append(PredictorScore(name, hs, nrmse, bare.inputs, bare.answers, bare.misses,
-                                      bare.input_sha256, bare.wall_s, '', counts))
+        results.append(
+            PredictorScore(
+                name,
+                hs,
+                nrmse,
+                bare.inputs,
+                bare.answers,
+                bare.misses,
+                bare.input_sha256,
+                bare.wall_s,
+                '',
+                counts,
+            )
+        )
     hashes = {r.input_sha256 for r in results if not r.error}
     if len(hashes) > 1:
         msg = f'predictors got different inputs: {sorted(hashes)}'
@@ -507,25 +600,38 @@ def league_table(results: Sequence[PredictorScore], title: str = '') -> str:
         lines.append('')
     shas = sorted({r.input_sha256 for r in results if r.input_sha256})
     if len(shas) == 1:
-        lines.append(f'input: {results[0].inputs} messages, sha256 {shas[0]} '
-                     '(byte-identical for every predictor)')
+        lines.append(
+            f'input: {results[0].inputs} messages, sha256 {shas[0]} '
+            '(byte-identical for every predictor)'
+        )
     return '\n'.join(lines).rstrip()
 
 
 def results_json(results: Sequence[PredictorScore]) -> dict[str, Any]:
     """JSON-able results (NaN as null)."""
+
     def clean(v: float) -> float | None:
         return None if not math.isfinite(v) else round(v, 6)
-    return {r.predictor: {'horizons_s': list(r.horizons_s),
-                          'nrmse': {d: [clean(v) for v in r.nrmse[d]] for d in DOFS},
-                          'n_scored': list(r.n_scored), 'inputs': r.inputs, 'answers': r.answers,
-                          'misses': r.misses, 'input_sha256': r.input_sha256,
-                          'wall_s': round(r.wall_s, 3), 'error': r.error}
-            for r in results}
+
+    return {
+        r.predictor: {
+            'horizons_s': list(r.horizons_s),
+            'nrmse': {d: [clean(v) for v in r.nrmse[d]] for d in DOFS},
+            'n_scored': list(r.n_scored),
+            'inputs': r.inputs,
+            'answers': r.answers,
+            'misses': r.misses,
+            'input_sha256': r.input_sha256,
+            'wall_s': round(r.wall_s, 3),
+            'error': r.error,
+        }
+        for r in results
+    }
 
 
 def _parse_params(items: Sequence[str]) -> dict[str, Any]:
     import yaml
+
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition(':=')
@@ -540,28 +646,53 @@ def replay_predict_main(argv: Sequence[str] | None = None) -> int:
     """``wavecomp replay-predict BAG --predictors a,b,c [--horizons H ...] ...``; exit 0/1/2."""
     parser = argparse.ArgumentParser(
         prog='wavecomp replay-predict',
-        description='Replay one recorded run into several predictors; print the league table.')
+        description='Replay one recorded run into several predictors; print the league table.',
+    )
     parser.add_argument('bag', help='bag directory (runs/<run_id>) or .mcap file')
-    parser.add_argument('--predictors', required=True,
-                        help='comma-separated predictor names, e.g. fft_kalman,ar,persistence')
-    parser.add_argument('--horizons', nargs='+', type=float, default=list(DEFAULT_HORIZONS_S),
-                        metavar='S', help='horizons to score [s]')
-    parser.add_argument('--warmup-fraction', type=float, default=0.5,
-                        help='leading fraction of the inputs not scored (default 0.5)')
-    parser.add_argument('--param', nargs='+', default=[], metavar='NAME:=VALUE',
-                        help='parameter override for every predictor node')
+    parser.add_argument(
+        '--predictors',
+        required=True,
+        help='comma-separated predictor names, e.g. fft_kalman,ar,persistence',
+    )
+    parser.add_argument(
+        '--horizons',
+        nargs='+',
+        type=float,
+        default=list(DEFAULT_HORIZONS_S),
+        metavar='S',
+        help='horizons to score [s]',
+    )
+    parser.add_argument(
+        '--warmup-fraction',
+        type=float,
+        default=0.5,
+        help='leading fraction of the inputs not scored (default 0.5)',
+    )
+    parser.add_argument(
+        '--param',
+        nargs='+',
+        default=[],
+        metavar='NAME:=VALUE',
+        help='parameter override for every predictor node',
+    )
     parser.add_argument('--mode', choices=('auto', 'inprocess', 'subprocess'), default='auto')
-    parser.add_argument('--timeout', type=float, default=2.0,
-                        help='seconds to wait for each forecast')
+    parser.add_argument(
+        '--timeout', type=float, default=2.0, help='seconds to wait for each forecast'
+    )
     parser.add_argument('--json', metavar='FILE', help='also write the results as JSON')
     args = parser.parse_args(argv)
     names = [n.strip() for n in args.predictors.split(',') if n.strip()]
     try:
-        results = replay_predict(args.bag, names, args.horizons,
-                                 warmup_fraction=args.warmup_fraction,
-                                 params=_parse_params(args.param), mode=args.mode,
-                                 timeout_s=args.timeout,
-                                 progress=lambda s: print(s, file=sys.stderr, flush=True))
+        results = replay_predict(
+            args.bag,
+            names,
+            args.horizons,
+            warmup_fraction=args.warmup_fraction,
+            params=_parse_params(args.param),
+            mode=args.mode,
+            timeout_s=args.timeout,
+            progress=lambda s: print(s, file=sys.stderr, flush=True),
+        )
     except BagError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 1

@@ -5,6 +5,7 @@ seeded, distinct field values; :func:`plain` turns an rclpy message or a rosbags
 one into the same nested ``dict``/``list``/scalar form, so values can be compared across the
 two libraries; :func:`cdr` gives the exact wire bytes of a sample.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -42,6 +43,7 @@ def _stamp(target: Any, ns: int) -> None:
 
 def _pose(rng: np.random.Generator, frame: str, ns: int) -> Any:
     from geometry_msgs.msg import PoseStamped
+
     m = PoseStamped()
     _stamp(m.header.stamp, ns)
     m.header.frame_id = frame
@@ -58,11 +60,13 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
     """One message of contract type ``type_name`` stamped ``ns``, with random field values."""
     if type_name == 'rosgraph_msgs/msg/Clock':
         from rosgraph_msgs.msg import Clock
+
         m = Clock()
         _stamp(m.clock, ns)
         return m
     if type_name == 'geometry_msgs/msg/PointStamped':
         from geometry_msgs.msg import PointStamped
+
         m = PointStamped()
         _stamp(m.header.stamp, ns)
         m.header.frame_id = 'world'
@@ -72,6 +76,7 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         return _pose(rng, 'world', ns)
     if type_name == 'nav_msgs/msg/Path':
         from nav_msgs.msg import Path
+
         m = Path()
         _stamp(m.header.stamp, ns)
         m.header.frame_id = 'world'
@@ -79,6 +84,7 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         return m
     if type_name == 'trajectory_msgs/msg/JointTrajectory':
         from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
         m = JointTrajectory()
         _stamp(m.header.stamp, ns)
         m.joint_names = [f'leg_{i}' for i in range(1, 7)]
@@ -90,6 +96,7 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         return m
     if type_name == 'sensor_msgs/msg/JointState':
         from sensor_msgs.msg import JointState
+
         m = JointState()
         _stamp(m.header.stamp, ns)
         m.name = [f'leg_{i}' for i in range(1, 7)]
@@ -99,26 +106,38 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         return m
     if type_name == 'diagnostic_msgs/msg/DiagnosticArray':
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
         m = DiagnosticArray()
         _stamp(m.header.stamp, ns)
         level = int(rng.integers(0, 3))
-        st = DiagnosticStatus(level=bytes([level]), name='/sample', message=f'level {level}',
-                              hardware_id='sample')
-        st.values = [KeyValue(key='deadline_misses', value=str(int(rng.integers(0, 9)))),
-                     KeyValue(key='ns', value=str(ns))]
+        st = DiagnosticStatus(
+            level=bytes([level]), name='/sample', message=f'level {level}', hardware_id='sample'
+        )
+        st.values = [
+            KeyValue(key='deadline_misses', value=str(int(rng.integers(0, 9)))),
+            KeyValue(key='ns', value=str(ns)),
+        ]
         m.status = [st]
         return m
     msg = f'no sample for type {type_name!r}'
     raise ValueError(msg)
 
 
-def contract_samples(n: int, seed: int = 0, dt_ns: int = 20_000_000,
-                     topics: dict[str, str] | None = None, path_len: int = 25) -> list[Sample]:
+def contract_samples(
+    n: int,
+    seed: int = 0,
+    dt_ns: int = 20_000_000,
+    topics: dict[str, str] | None = None,
+    path_len: int = 25,
+) -> list[Sample]:
     """``n`` ticks of every contract topic, tick-major (tick k: every topic, stamped k·dt)."""
     rng = np.random.default_rng(seed)
     topics = topics or CONTRACT_TOPICS
-    return [Sample(topic, type_name, sample_message(type_name, rng, k * dt_ns, path_len))
-            for k in range(n) for topic, type_name in topics.items()]
+    return [
+        Sample(topic, type_name, sample_message(type_name, rng, k * dt_ns, path_len))
+        for k in range(n)
+        for topic, type_name in topics.items()
+    ]
 
 
 def cdr(sample: Sample) -> bytes:
@@ -138,7 +157,10 @@ def _encoders(type_name: str) -> Any:
         from mcap_ros2._dynamic import serialize_dynamic
 
         from .msgdefs import message_definition
-        _ENCODERS[type_name] = serialize_dynamic(type_name, message_definition(type_name))[type_name]
+
+        _ENCODERS[type_name] = serialize_dynamic(type_name, message_definition(type_name))[
+            type_name
+        ]
     return _ENCODERS[type_name]
 
 
@@ -148,8 +170,11 @@ def plain(obj: Any) -> Any:
         return {name: plain(getattr(obj, name)) for name in obj.get_fields_and_field_types()}
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         # rosbags: skip the type name and the constants (ROS field names are lower case)
-        return {f.name: plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
-                if f.name != '__msgtype__' and not f.name.isupper()}
+        return {
+            f.name: plain(getattr(obj, f.name))
+            for f in dataclasses.fields(obj)
+            if f.name != '__msgtype__' and not f.name.isupper()
+        }
     if isinstance(obj, (bytes, bytearray)):
         return obj[0] if len(obj) == 1 else list(obj)
     if isinstance(obj, np.ndarray):
@@ -168,6 +193,7 @@ class SpinThread:
         import threading
 
         from rclpy.executors import SingleThreadedExecutor
+
         self.executor = SingleThreadedExecutor(context=context)
         for node in nodes:
             self.executor.add_node(node)
@@ -175,6 +201,7 @@ class SpinThread:
 
     def _spin(self) -> None:
         from rclpy.executors import ExternalShutdownException
+
         try:
             while self.executor.context.ok() and not self._stop:
                 self.executor.spin_once(timeout_sec=0.02)
@@ -195,6 +222,7 @@ class SpinThread:
 def wait_for(cond: Any, timeout_s: float, period_s: float = 0.01) -> bool:
     """Poll ``cond()`` until it is true or ``timeout_s`` passes; returns its last value."""
     import time
+
     end = time.monotonic() + timeout_s
     while not (ok := bool(cond())) and time.monotonic() < end:
         time.sleep(period_s)

@@ -13,13 +13,15 @@ loses at most the open chunk; :func:`wave_bringup.bag.reader.recover` rebuilds a
 the chunks on disk. The custom data is also written at open (metadata record
 ``wavecomp.custom_data``), so recovery restores it.
 """
+
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from threading import Lock
-from typing import IO, Any, Mapping, Sequence
+from typing import IO, Any
 
 import yaml
 from mcap import __version__ as mcap_version
@@ -58,13 +60,20 @@ _YamlDumper.add_representer(str, _represent_str)
 
 
 def _dump(data: Any) -> str:
-    return yaml.dump(data, Dumper=_YamlDumper, sort_keys=False, default_flow_style=False,
-                     width=1 << 16)
+    return yaml.dump(
+        data, Dumper=_YamlDumper, sort_keys=False, default_flow_style=False, width=1 << 16
+    )
 
 
-def metadata_dict(*, file_name: str, topics: Sequence[TopicInfo], start_ns: int | None,
-                  end_ns: int | None, custom_data: Mapping[str, str] | None = None,
-                  ros_distro: str | None = None) -> dict[str, Any]:
+def metadata_dict(
+    *,
+    file_name: str,
+    topics: Sequence[TopicInfo],
+    start_ns: int | None,
+    end_ns: int | None,
+    custom_data: Mapping[str, str] | None = None,
+    ros_distro: str | None = None,
+) -> dict[str, Any]:
     """The ``rosbag2_bagfile_information`` mapping (version 9, rosbag2's key order)."""
     count = sum(t.message_count for t in topics)
     if start_ns is None or end_ns is None or count == 0:
@@ -79,19 +88,29 @@ def metadata_dict(*, file_name: str, topics: Sequence[TopicInfo], start_ns: int 
         'starting_time': {'nanoseconds_since_epoch': start},
         'message_count': count,
         'topics_with_message_count': [
-            {'topic_metadata': {'name': t.name, 'type': t.type,
-                                'serialization_format': t.serialization_format,
-                                'offered_qos_profiles': [dict(q) for q in t.offered_qos_profiles],
-                                'type_description_hash': t.type_description_hash},
-             'message_count': t.message_count}
-            for t in topics],
+            {
+                'topic_metadata': {
+                    'name': t.name,
+                    'type': t.type,
+                    'serialization_format': t.serialization_format,
+                    'offered_qos_profiles': [dict(q) for q in t.offered_qos_profiles],
+                    'type_description_hash': t.type_description_hash,
+                },
+                'message_count': t.message_count,
+            }
+            for t in topics
+        ],
         'compression_format': '',
         'compression_mode': '',
         'relative_file_paths': [file_name],
-        'files': [{'path': file_name,
-                   'starting_time': {'nanoseconds_since_epoch': start},
-                   'duration': {'nanoseconds': duration},
-                   'message_count': count}],
+        'files': [
+            {
+                'path': file_name,
+                'starting_time': {'nanoseconds_since_epoch': start},
+                'duration': {'nanoseconds': duration},
+                'message_count': count,
+            }
+        ],
         'custom_data': {str(k): str(v) for k, v in custom_data.items()} if custom_data else None,
         'ros_distro': distro,
     }
@@ -130,11 +149,17 @@ class BagWriter:
         overwrite: replace an existing bag in ``directory``.
     """
 
-    def __init__(self, directory: str | os.PathLike[str], name: str | None = None, *,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE,
-                 flush_period_s: float = DEFAULT_FLUSH_PERIOD_S,
-                 custom_data: Mapping[str, Any] | None = None, compression: str = 'zstd',
-                 overwrite: bool = False) -> None:
+    def __init__(
+        self,
+        directory: str | os.PathLike[str],
+        name: str | None = None,
+        *,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        flush_period_s: float = DEFAULT_FLUSH_PERIOD_S,
+        custom_data: Mapping[str, Any] | None = None,
+        compression: str = 'zstd',
+        overwrite: bool = False,
+    ) -> None:
         if chunk_size < 1:
             msg = f'chunk_size must be >= 1 byte, got {chunk_size}'
             raise BagError(msg)
@@ -175,8 +200,9 @@ class BagWriter:
             msg = f'cannot create {self.path}: {exc}'
             raise BagError(msg) from None
         # Size-based chunking is done here (with the time-based one), not by mcap's Writer.
-        self._writer = Writer(self._stream, chunk_size=1 << 62, compression=kinds[compression],
-                              enable_crcs=True)
+        self._writer = Writer(
+            self._stream, chunk_size=1 << 62, compression=kinds[compression], enable_crcs=True
+        )
         self._writer.start(profile=PROFILE, library=LIBRARY)
         if self.custom_data:
             self._writer.add_metadata(CUSTOM_DATA_RECORD, dict(self.custom_data))
@@ -184,9 +210,16 @@ class BagWriter:
 
     # -- topics and messages -------------------------------------------------------------------
 
-    def add_topic(self, name: str, type_name: str,
-                  qos_profiles: Sequence[Mapping[str, Any]] | str = (), type_hash: str = '',
-                  *, serialization_format: str = 'cdr', definition: str | None = None) -> None:
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        qos_profiles: Sequence[Mapping[str, Any]] | str = (),
+        type_hash: str = '',
+        *,
+        serialization_format: str = 'cdr',
+        definition: str | None = None,
+    ) -> None:
         """Create the channel (and, once per type, the schema) of topic ``name``.
 
         Args:
@@ -208,8 +241,11 @@ class BagWriter:
                     msg = f'topic {name!r} already has type {known.info.type!r}, not {type_name!r}'
                     raise BagError(msg)
                 return
-            profiles = tuple(parse_qos(qos_profiles) if isinstance(qos_profiles, str)
-                             else parse_qos(list(qos_profiles)))
+            profiles = tuple(
+                parse_qos(qos_profiles)
+                if isinstance(qos_profiles, str)
+                else parse_qos(list(qos_profiles))
+            )
             schema_id = self._schemas.get(type_name)
             if schema_id is None:
                 text = definition if definition is not None else message_definition(type_name)
@@ -217,13 +253,20 @@ class BagWriter:
                 self._schemas[type_name] = schema_id
                 self._pending_bytes += len(text) + len(type_name) + 20
             metadata = {'offered_qos_profiles': dump_qos(profiles), 'topic_type_hash': type_hash}
-            channel_id = self._writer.register_channel(name, serialization_format, schema_id,
-                                                       metadata)
+            channel_id = self._writer.register_channel(
+                name, serialization_format, schema_id, metadata
+            )
             info = TopicInfo(name, type_name, serialization_format, profiles, type_hash, 0)
             self._topics[name] = _Topic(info, channel_id)
 
-    def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None, sequence: int = 0) -> None:
+    def write(
+        self,
+        topic: str,
+        data: bytes,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+        sequence: int = 0,
+    ) -> None:
         """Append one serialized message of ``topic`` (bytes written unchanged).
 
         Args:
@@ -241,12 +284,14 @@ class BagWriter:
                 msg = f'unknown topic {topic!r}: add_topic() it first'
                 raise BagError(msg)
             publish = log_time_ns if publish_time_ns is None else publish_time_ns
-            self._writer.add_message(state.channel_id, log_time_ns, bytes(data), publish,
-                                     sequence & 0xFFFFFFFF)
+            self._writer.add_message(
+                state.channel_id, log_time_ns, bytes(data), publish, sequence & 0xFFFFFFFF
+            )
             state.count += 1
             state.last_log_time = log_time_ns
-            self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns,
-                                                                             log_time_ns)
+            self._start_ns = (
+                log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+            )
             self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
             self._pending_bytes += len(data) + _RECORD_OVERHEAD
             if self._pending_since is None:
@@ -310,14 +355,23 @@ class BagWriter:
 
     def metadata(self) -> dict[str, Any]:
         """The bag metadata as it would be written now."""
-        return metadata_dict(file_name=self.file_name, topics=self.topics, start_ns=self._start_ns,
-                             end_ns=self._end_ns, custom_data=self.custom_data)
+        return metadata_dict(
+            file_name=self.file_name,
+            topics=self.topics,
+            start_ns=self._start_ns,
+            end_ns=self._end_ns,
+            custom_data=self.custom_data,
+        )
 
     def file_info(self) -> FileInfo:
         """The ``files[0]`` entry as it would be written now."""
         f = self.metadata()['files'][0]
-        return FileInfo(f['path'], f['starting_time']['nanoseconds_since_epoch'],
-                        f['duration']['nanoseconds'], f['message_count'])
+        return FileInfo(
+            f['path'],
+            f['starting_time']['nanoseconds_since_epoch'],
+            f['duration']['nanoseconds'],
+            f['message_count'],
+        )
 
     # -- closing -------------------------------------------------------------------------------
 
@@ -336,9 +390,11 @@ class BagWriter:
             self._closed = True
             meta = metadata_dict(
                 file_name=self.file_name,
-                topics=tuple(t.info._replace(message_count=t.count)
-                             for t in self._topics.values()),
-                start_ns=self._start_ns, end_ns=self._end_ns, custom_data=self.custom_data)
+                topics=tuple(t.info._replace(message_count=t.count) for t in self._topics.values()),
+                start_ns=self._start_ns,
+                end_ns=self._end_ns,
+                custom_data=self.custom_data,
+            )
             try:
                 self._writer.flush()
                 self._writer.add_metadata('rosbag2', {'serialized_metadata': _dump(meta)})
