@@ -94,6 +94,34 @@ class RunConfig:
         '(they re-initialise from fresh data); any other dead node stops it',
     )
     max_restarts: int = param(3, 0, 100, '', 'restarts allowed per node with restart_dead_nodes')
+    stall_timeout_s: float = param(
+        30.0,
+        1.0,
+        3600.0,
+        's',
+        'wall time without sim-time progress after which the run ends as stalled (exit 1)',
+    )
+    heartbeat_timeout_s: float = param(
+        10.0,
+        1.0,
+        3600.0,
+        's',
+        'wall time without a node\'s /diagnostics, while sim time advanced by 3 diagnostics '
+        'periods, after which the node is named as not answering and the run ends (exit 1)',
+    )
+    max_miss_fraction: float = param(
+        0.05,
+        0.0,
+        1.0,
+        '',
+        'deadline misses per tick above which a finished run is failed (exit 4); fault '
+        'experiments that expect misses raise it',
+    )
+    check_publishers: bool = param(
+        True,
+        doc='end the run (exit 1) when a contract topic has a publisher other than the node '
+        'started in that role (a rogue or stray process on the run\'s domain)',
+    )
 
     def __post_init__(self) -> None:
         validate(self)
