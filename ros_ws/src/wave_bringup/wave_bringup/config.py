@@ -117,6 +117,12 @@ class RunConfig:
         'deadline misses per tick above which a finished run is failed (exit 4); fault '
         'experiments that expect misses raise it',
     )
+    discovery_range: str = param(
+        'LOCALHOST',
+        choices=('LOCALHOST', 'SUBNET', 'OFF', 'SYSTEM_DEFAULT'),
+        doc='ROS_AUTOMATIC_DISCOVERY_RANGE of every process of the run, set explicitly (the '
+        "shell's value is ignored and said); wider than LOCALHOST exposes the run to the network",
+    )
     check_publishers: bool = param(
         True,
         doc='end the run (exit 1) when a contract topic has a publisher other than the node '
