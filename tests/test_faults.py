@@ -41,7 +41,15 @@ def _cfg(
     run: dict[str, Any] | None = None,
     controller: dict[str, Any] | None = None,
 ) -> Any:
-    r = {'duration_s': DURATION_S, 'warmup_s': 2.0, 'seed': SEED, 'report': False}
+    # max_miss_fraction 1: these faults cost deadline misses by design (a restart gap, dropped
+    # outputs); each test asserts its own miss count, the run's failure bound is not the subject
+    r = {
+        'duration_s': DURATION_S,
+        'warmup_s': 2.0,
+        'seed': SEED,
+        'report': False,
+        'max_miss_fraction': 1.0,
+    }
     r.update(run or {})
     return load_config(overrides={'run': r, 'faults': faults, 'controller': controller or {}})
 

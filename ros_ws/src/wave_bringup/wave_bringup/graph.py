@@ -251,6 +251,28 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     return {t: n for t, n in links.items() if n}
 
 
+def expected_publishers(cfg: ExperimentConfig) -> dict[str, set[str]]:
+    """Contract topic → the node names allowed to publish on it (the roles the orchestrator starts).
+
+    Any other publisher on these topics is a rogue (docs/security.md). /diagnostics, /rosout and
+    /parameter_events have a publisher per node and are not checked.
+    """
+    del cfg  # the same for every config today; external predictors (issue 16) will add theirs
+    sim = {'wave_sim'}
+    return {
+        '/clock': sim,
+        '/wave/elevation': sim,
+        '/deck/pose_true': sim,
+        '/deck/pose_measured': sim,
+        '/stewart/joint_states': sim,
+        '/platform/pose': sim,
+        '/deck/pose_filtered': {'hinf_filter'},
+        '/deck/filter_delay': {'hinf_filter'},
+        '/deck/pose_predicted': {'wave_predictor'},
+        '/stewart/leg_command': {'stewart_controller'},
+    }
+
+
 def missing_links(
     node: Any, cfg: ExperimentConfig, names: set[str], recorder_matched: set[str] | None
 ) -> list[str]:

@@ -40,16 +40,37 @@ class GraphMonitor:
         self.sim_stats: dict[str, Any] = {}
         self.node_status: dict[str, dict[str, Any]] = {}
         self.recorder_matched: set[str] = set()
+        #: node name → (wall monotonic, sim time) of its last /diagnostics status (heartbeat)
+        self.status_seen: dict[str, tuple[float, float]] = {}
+        #: first /clock jump seen (a step back, or forward by more than clock_jump_s), one line
+        self.clock_fault: str | None = None
+        self.clock_jump_s = 1.0
+        self._last_clock_s: float | None = None
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos_profile_sensor_data)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAG_QOS)
         self._start = self.node.create_client(Trigger, '/wave_sim/start')
 
     def _on_clock(self, msg: Clock) -> None:
-        self.sim_time_s = max(self.sim_time_s, stamp_to_ns(msg.clock) / NS)
+        t = stamp_to_ns(msg.clock) / NS
+        last = self._last_clock_s
+        if (
+            last is not None
+            and self.clock_fault is None
+            and (t < last or t - last > self.clock_jump_s)
+        ):
+            self.clock_fault = (
+                f'/clock jumped from {last:.3f} s to {t:.3f} s (more than {self.clock_jump_s:g} s, or '
+                'back): a second /clock publisher, or a broken simulator clock'
+            )
+        if self.clock_fault is not None:
+            return  # time stays where it was; the orchestrator ends the run
+        self._last_clock_s = t
+        self.sim_time_s = max(self.sim_time_s, t)
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
             values = {kv.key: _parse(kv.value) for kv in st.values}
+            self.status_seen[st.name.lstrip('/')] = (time.monotonic(), self.sim_time_s)
             self.node_status[st.name] = {
                 'level': st.level[0] if isinstance(st.level, bytes) else st.level,
                 'message': st.message,
@@ -68,6 +89,30 @@ class GraphMonitor:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
+
+    def rogue_publishers(
+        self, expected: dict[str, set[str]], allow_duplicates: set[str] | None = None
+    ) -> list[str]:
+        """One line per unexpected publisher on a contract topic (from the graph, by node name).
+
+        A publisher whose node is not in ``expected[topic]`` is a rogue; so is a second publisher
+        under an expected node's name (a stranger may borrow the name), except for the nodes in
+        ``allow_duplicates`` (restarted: the dead process's endpoints linger until its DDS lease
+        expires).
+        """
+        out = []
+        for topic, allowed in expected.items():
+            infos = self.node.get_publishers_info_by_topic(topic)
+            names = [i.node_name for i in infos]
+            for name in sorted(set(names)):
+                n = names.count(name)
+                if name not in allowed:
+                    out.append(
+                        f'{topic} is also published by node {name!r} (only {", ".join(sorted(allowed))} may)'
+                    )
+                elif n > 1 and name not in (allow_duplicates or set()):
+                    out.append(f'{topic} has {n} publishers named {name!r} (one expected)')
+        return out
 
     def missing(self, cfg: Any, names: set[str]) -> list[str]:
         """What is not up yet: absent nodes, unmatched subscriptions, the start service."""

@@ -14,6 +14,14 @@ Life of a run (``wavecomp run``):
    that dies is detected within 0.1 s of wall time and ends the run with its last log lines;
 5. nodes are stopped in data-flow order with SIGINT, then SIGTERM, then SIGKILL; exit codes are
    collected; the metrics are computed from the bag and written to ``metrics.json``.
+
+While it follows the run the orchestrator trusts nothing it did not start (docs/security.md): a
+second publisher on a contract topic, a /clock that jumps, sim time that stops advancing
+(``run.stall_timeout_s``), a node stopped by SIGSTOP or silent on /diagnostics
+(``run.heartbeat_timeout_s``) each end the run with exit 1 and a one-line cause. SIGINT, SIGTERM
+and SIGHUP end it in order (:mod:`wave_bringup.stop`). Every node holds the read end of a lifeline
+pipe and the domain lease's descriptor: if the orchestrator is killed, the nodes stop on their own
+(wavecomp_common.node_main) and the domain is leased until the last of them has exited.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import dataclasses
 import datetime as _dt
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -31,9 +40,17 @@ from typing import IO, Any
 
 import yaml
 
+from wave_bringup import stop as stop_request
 from wave_bringup.config import ExperimentConfig, config_dict, config_hash
-from wave_bringup.graph import STOP_ORDER, NodeSpec, lead_time_parts, node_specs
+from wave_bringup.graph import (
+    STOP_ORDER,
+    NodeSpec,
+    expected_publishers,
+    lead_time_parts,
+    node_specs,
+)
 from wavecomp_common.domain import DomainLease, lease_domain
+from wavecomp_common.node_main import PARENT_FD_ENV
 
 #: wall time the graph must stay complete before the first tick [s] (DDS matching, see _wait_graph)
 SETTLE_S = 1.0
@@ -43,10 +60,35 @@ USAGE_PERIOD_S = 10.0
 #: and re-initialise from fresh data. Not the controller (its limiter state is what keeps the next
 #: command within the speed/acceleration limits of the last one), the simulator or the recorder.
 RESTARTABLE = ('hinf_filter', 'predictor')
+#: wall period of the graph checks (publishers per topic, stopped processes) [s]
+CHECK_PERIOD_S = 0.5
+#: a /clock step larger than this, or any step back, is a clock jump [s of sim time]
+CLOCK_JUMP_S = 1.0
+#: a run id is one path component: letters, digits, '.', '_', '-', not starting with '.'
+RUN_ID_RE = re.compile(r'[A-Za-z0-9_-][A-Za-z0-9._-]{0,199}')
 
 
 class OrchestratorError(RuntimeError):
     """A run could not start, a node died, or a node would not stop."""
+
+
+class RunInterrupted(OrchestratorError):
+    """SIGINT, SIGTERM or SIGHUP asked the run to stop (``signum``; exit code 128 + signum)."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f'interrupted by {signal.Signals(signum).name}')
+
+
+def check_run_id(run_id: str) -> str:
+    """``run_id`` if it is a single safe path component; OrchestratorError naming it otherwise."""
+    if not RUN_ID_RE.fullmatch(run_id):
+        msg = (
+            f'--run-id {run_id!r}: must be one directory name (letters, digits, ".", "_", "-"; '
+            'no "/" or "..", not starting with "."; at most 200 characters)'
+        )
+        raise OrchestratorError(msg)
+    return run_id
 
 
 @dataclasses.dataclass
@@ -69,17 +111,40 @@ class NodeProcess:
         return '\n'.join(lines[-n:])
 
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    """Environment of a node process: the pip ROS install, a private domain, localhost DDS."""
+#: the RMW every process of a run uses (the one the pip wheels ship)
+RMW = 'rmw_fastrtps_cpp'
+
+
+def ros_env(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str]:
+    """Environment of a node process: the pip ROS install, a private domain, the run's discovery.
+
+    The RMW and discovery range are set, not taken from the user's environment: a shell's
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` must not expose a run (``run.discovery_range`` is
+    the explicit way; ``ROS_STATIC_PEERS`` from the environment is kept, see docs/multihost.md).
+    """
     env = dict(os.environ)
     env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     env.setdefault('ROS_DISTRO', 'jazzy')
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['RMW_IMPLEMENTATION'] = RMW
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['PYTHONUNBUFFERED'] = '1'
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     return env
+
+
+def discovery_record(cfg: ExperimentConfig, extra_env: dict[str, str]) -> dict[str, Any]:
+    """What the run's discovery is (metrics.json ``discovery``), and what it overrode."""
+    user = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
+    peers = extra_env.get('ROS_STATIC_PEERS', os.environ.get('ROS_STATIC_PEERS', ''))
+    out: dict[str, Any] = {
+        'range': extra_env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', cfg.run.discovery_range),
+        'static_peers': peers,
+        'rmw': RMW,
+    }
+    if user and user != out['range']:
+        out['environment_range_ignored'] = user
+    return out
 
 
 def check_launch_prefix(prefix: dict[str, list[str]]) -> dict[str, list[str]]:
@@ -169,8 +234,22 @@ class Orchestrator:
     ) -> None:
         self.launch_prefix = check_launch_prefix(launch_prefix or {})  # before leasing a domain
         self.cfg = cfg
-        self.run_id = run_id or make_run_id(cfg)
+        self.run_id = check_run_id(run_id) if run_id is not None else make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
+        self.renamed_from: str | None = None
+        if self.run_dir.exists():  # runs never overwrite runs: refused before a domain is leased
+            if run_id is not None:
+                msg = (
+                    f'run directory {self.run_dir} exists: choose another --run-id '
+                    '(a run never overwrites another)'
+                )
+                raise OrchestratorError(msg)
+            self.renamed_from = self.run_id
+            n = 2
+            while (Path(out_dir) / f'{self.renamed_from}_{n}').exists():
+                n += 1
+            self.run_id = f'{self.renamed_from}_{n}'
+            self.run_dir = Path(out_dir) / self.run_id
         self.domain = domain or lease_domain()
         self.progress = progress
         self.extra_env = extra_env or {}
@@ -178,11 +257,18 @@ class Orchestrator:
         self.result: dict[str, Any] = {}
         self.fault: str | None = None
         self._t_follow = time.monotonic()
+        self._lifeline: tuple[int, int] | None = None  # (read, write) ends, see start_node
+        self.discovery = discovery_record(cfg, self.extra_env)
 
     # ---- set-up --------------------------------------------------------------------------
     def prepare(self) -> list[NodeSpec]:
         """Create the run directory with the resolved config and one params file per node."""
-        (self.run_dir / 'logs').mkdir(parents=True, exist_ok=True)
+        try:
+            self.run_dir.mkdir(parents=True)
+        except FileExistsError:
+            msg = f'run directory {self.run_dir} appeared before the run started: not overwritten'
+            raise OrchestratorError(msg) from None
+        (self.run_dir / 'logs').mkdir()
         (self.run_dir / 'params').mkdir(exist_ok=True)
         resolved = config_dict(self.cfg)
         budget = lead_time_budget(self.cfg)
@@ -214,8 +300,11 @@ class Orchestrator:
             '--params-file',
             str(self.run_dir / 'params' / f'{spec.role}.yaml'),
         ]
-        env = ros_env(self.domain.domain_id)
+        env = ros_env(self.domain.domain_id, self.cfg.run.discovery_range)
         env.update(self.extra_env)
+        if self._lifeline is None:
+            self._lifeline = os.pipe()  # both ends close-on-exec; only the read end is passed on
+        env[PARENT_FD_ENV] = str(self._lifeline[0])
         proc = subprocess.Popen(
             cmd,
             stdout=log_file,
@@ -223,6 +312,9 @@ class Orchestrator:
             env=env,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
+            # the lifeline's read end (EOF = orchestrator gone) and the domain lease (held
+            # until the last process of the run exits)
+            pass_fds=(self._lifeline[0], self.domain.fileno()),
         )
         np_ = NodeProcess(spec, proc, log_path, log_file)
         self.procs[spec.role] = np_
@@ -235,11 +327,16 @@ class Orchestrator:
 
         specs = self.prepare()
         t_wall0 = time.monotonic()
+        # the orchestrator's own node discovers like the run's nodes, whatever the shell says
+        os.environ['RMW_IMPLEMENTATION'] = RMW
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = self.discovery['range']
         monitor = GraphMonitor(self.domain.domain_id)
+        self._specs = specs
         try:
             for spec in specs:
                 self.start_node(spec)
             self._wait_graph(monitor, specs)
+            self._check_stop()
             t_start = time.monotonic()
             monitor.start_sim(timeout_s=10.0)
             self._follow(monitor)
@@ -306,6 +403,7 @@ class Orchestrator:
         up_since: float | None = None
         while True:
             self._check_alive()
+            self._check_stop()
             missing = monitor.missing(self.cfg, names)
             if missing:
                 up_since = None
@@ -317,6 +415,78 @@ class Orchestrator:
                 msg = f'graph not up after {self.cfg.run.startup_timeout_s} s: missing {", ".join(missing)}'
                 raise OrchestratorError(msg)
             monitor.spin(0.1)
+
+    def _check_stop(self) -> None:
+        """RunInterrupted if a stop signal arrived (wave_bringup.stop)."""
+        signum = stop_request.requested()
+        if signum is not None:
+            self.result['interrupted'] = signal.Signals(signum).name
+            raise RunInterrupted(signum)
+
+    def _fail(self, cause: str) -> None:
+        """End the run with ``cause`` (one line) as its fault."""
+        self.fault = cause
+        self.result['fault_detected_monotonic'] = time.monotonic()
+        raise OrchestratorError(cause)
+
+    def _init_checks(self, sim_time_s: float, specs: list[NodeSpec] | None = None) -> None:
+        """Reset the watchdogs of :meth:`_check_graph` (at the start of following the run)."""
+        if specs is not None:
+            self._specs = specs
+        self._t_follow = time.monotonic()
+        self._follow_start = (self._t_follow, sim_time_s)
+        self._progress = (self._t_follow, sim_time_s)
+        self._next_check = 0.0
+        self._stopped_since: dict[str, float] = {}
+
+    def _check_graph(self, monitor: Any, sim_time_s: float) -> None:
+        """Rogue publishers, /clock jumps, stopped or silent nodes, a stalled sim (see module doc)."""
+        now = time.monotonic()
+        if monitor.clock_fault:
+            self._fail(monitor.clock_fault)
+        if sim_time_s > self._progress[1] + 1e-9:
+            self._progress = (now, sim_time_s)
+        elif now - self._progress[0] > self.cfg.run.stall_timeout_s:
+            self._fail(
+                f'stalled: sim time has not advanced from {sim_time_s:.3f} s for '
+                f'{now - self._progress[0]:.0f} s of wall time (run.stall_timeout_s '
+                f'{self.cfg.run.stall_timeout_s:g})'
+            )
+        if now < self._next_check:
+            return
+        self._next_check = now + CHECK_PERIOD_S
+        for role, p in self.procs.items():
+            state = _proc_state(p.proc.pid)
+            if state in ('T', 't'):
+                since = self._stopped_since.setdefault(role, now)
+                if now - since >= 1.0:
+                    self._fail(
+                        f'node {role} (pid {p.proc.pid}) is stopped (state {state}: SIGSTOP, '
+                        'job control or a debugger) and does not answer'
+                    )
+            else:
+                self._stopped_since.pop(role, None)
+        for spec in self._specs:
+            seen = monitor.status_seen.get(spec.node_name, self._follow_start)
+            period = float(spec.params.get('diagnostics_period_s', 1.0))
+            if now - seen[0] > self.cfg.run.heartbeat_timeout_s and sim_time_s - seen[
+                1
+            ] > 3.0 * max(1.0, period):
+                self._fail(
+                    f'node {spec.role} does not answer: no /diagnostics for {now - seen[0]:.0f} s '
+                    f'of wall time while sim time went from {seen[1]:.1f} to {sim_time_s:.1f} s '
+                    f'(run.heartbeat_timeout_s {self.cfg.run.heartbeat_timeout_s:g})'
+                )
+        if self.cfg.run.check_publishers:
+            restarted = {r['role'] for r in self.result.get('restarts', [])}
+            allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
+            rogue = monitor.rogue_publishers(expected_publishers(self.cfg), allow_dupes)
+            if rogue:
+                self.result['rogue_publishers'] = rogue
+                self._fail(
+                    f'rogue publisher: {rogue[0]}'
+                    + (f' (+{len(rogue) - 1} more)' if len(rogue) > 1 else '')
+                )
 
     def _inject_kill(self, sim_time_s: float) -> None:
         """Process fault (``faults.kill_role``): SIGKILL that node once sim time reaches kill_at_s."""
@@ -354,12 +524,14 @@ class Orchestrator:
     def _follow(self, monitor: Any) -> None:
         duration = self.cfg.run.duration_s
         bar = _progress(duration, self.progress)
-        self._t_follow = time.monotonic()
+        self._init_checks(monitor.sim_time_s)
         next_usage = 0.0
         try:
             last = 0.0
             while not monitor.finished:
                 self._check_alive(monitor.sim_time_s)
+                self._check_stop()
+                self._check_graph(monitor, monitor.sim_time_s)
                 self._inject_kill(monitor.sim_time_s)
                 if time.monotonic() >= next_usage:  # memory/CPU timeline (long-run checks)
                     self._sample_usage(monitor.sim_time_s)
@@ -413,6 +585,7 @@ class Orchestrator:
                             self.result['recorder_killed'] = True
             p.returncode = p.proc.poll()
             p.log_file.close()
+        self._close_lifeline()
         rec = self.procs.get('recorder')
         if (
             rec is not None
@@ -431,6 +604,8 @@ class Orchestrator:
         p.signal_used = name
         try:
             p.proc.send_signal(sig)
+            if _proc_state(p.proc.pid) in ('T', 't'):
+                p.proc.send_signal(signal.SIGCONT)  # a stopped node can only act on it running
         except ProcessLookupError:
             pass
 
@@ -442,8 +617,27 @@ class Orchestrator:
         except subprocess.TimeoutExpired:
             return False
 
+    def _close_lifeline(self) -> None:
+        """Close both ends of the lifeline pipe: a node still alive now sees its parent gone."""
+        if self._lifeline is not None:
+            for fd in self._lifeline:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+            self._lifeline = None
+
     def close(self) -> None:
+        self._close_lifeline()
         self.domain.close()
+
+
+def _proc_state(pid: int) -> str:
+    """The one-letter state of ``pid`` from /proc (R, S, D, T, t, Z, …); '' if it is gone."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except (OSError, IndexError):
+        return ''
 
 
 def _progress(total: float, enabled: bool) -> Any:
@@ -461,4 +655,14 @@ def _progress(total: float, enabled: bool) -> Any:
 
 
 def save_json(path: Path, data: Any) -> None:
-    path.write_text(json.dumps(data, indent=2, sort_keys=True, default=float))
+    """Write ``data`` as JSON atomically: a temp file in the same directory, then a rename (a
+    reader never sees half a file; a full disk leaves the previous file, not an empty one)."""
+    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
+    try:
+        with open(tmp, 'w') as f:
+            f.write(json.dumps(data, indent=2, sort_keys=True, default=float))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)

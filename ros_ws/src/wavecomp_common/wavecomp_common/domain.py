@@ -4,6 +4,11 @@ A domain is held by an exclusive ``flock`` on ``$TMPDIR/wavecomp_domains/<id>.lo
 the returned :class:`DomainLease` is open, so parallel runs (``wavecomp compare --jobs``) and
 parallel test sessions never share DDS traffic. Fast DDS supports ids 0-232 with default ports;
 0 is left to the user's own ROS graph.
+
+The orchestrator passes the lease's file descriptor on to every node process it starts
+(:meth:`DomainLease.fileno`): a flock belongs to the open file description, so the domain stays
+leased until the last process of the run has exited, even when the orchestrator itself is killed
+first and a node outlives it for a moment.
 """
 
 from __future__ import annotations
@@ -26,6 +31,13 @@ class DomainLease:
     def __init__(self, domain_id: int, fd: int) -> None:
         self.domain_id = domain_id
         self._fd: int | None = fd
+
+    def fileno(self) -> int:
+        """The locked descriptor (to pass to child processes: ``Popen(pass_fds=...)``)."""
+        if self._fd is None:
+            msg = f'domain lease {self.domain_id} is closed'
+            raise DomainError(msg)
+        return self._fd
 
     def close(self) -> None:
         if self._fd is not None:

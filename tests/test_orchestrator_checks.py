@@ -1,0 +1,193 @@
+"""The orchestrator's watchdogs on a scripted graph view (no processes): stall, heartbeat,
+rogue publishers, /clock jumps; and the run-outcome verdicts (exit 4)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import pytest
+
+from wave_bringup import stop
+from wave_bringup.config import load_config
+from wave_bringup.experiment import outcome_fault, verdict_line
+from wave_bringup.graph import expected_publishers, node_specs
+from wave_bringup.monitor import GraphMonitor
+from wave_bringup.orchestrator import (
+    Orchestrator,
+    OrchestratorError,
+    RunInterrupted,
+    check_run_id,
+    ros_env,
+)
+
+
+@dataclass
+class FakeMonitor:
+    """What _check_graph reads from a GraphMonitor."""
+
+    clock_fault: str | None = None
+    status_seen: dict[str, tuple[float, float]] = field(default_factory=dict)
+    rogue: list[str] = field(default_factory=list)
+
+    def rogue_publishers(self, expected: dict[str, set[str]], allow: set[str]) -> list[str]:
+        assert '/stewart/leg_command' in expected
+        return self.rogue
+
+
+def make_orch(tmp_path: Path, **run: Any) -> Orchestrator:
+    cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0, **run}})
+    orch = Orchestrator(cfg, tmp_path, run_id='checks', progress=False)
+    orch._init_checks(0.0, node_specs(cfg, tmp_path / 'checks', 'checks'))
+    return orch
+
+
+def test_sim_time_that_stops_advancing_is_a_stall(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path, stall_timeout_s=1.0, heartbeat_timeout_s=3600.0)
+    mon = FakeMonitor()
+    try:
+        orch._check_graph(mon, 5.0)  # progress
+        orch._progress = (time.monotonic() - 2.0, 5.0)  # 2 s of wall time ago, bound 1 s
+        with pytest.raises(OrchestratorError, match=r'stalled: sim time has not advanced from 5'):
+            orch._check_graph(mon, 5.0)
+        assert orch.fault is not None and orch.fault.startswith('stalled')
+    finally:
+        orch.close()
+
+
+def test_progress_resets_the_stall_watchdog(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path, stall_timeout_s=1.0, heartbeat_timeout_s=3600.0)
+    mon = FakeMonitor()
+    try:
+        orch._progress = (time.monotonic() - 2.0, 5.0)
+        orch._check_graph(mon, 5.02)  # advanced: no fault, watchdog restarted
+        assert orch._progress[1] == pytest.approx(5.02) and orch.fault is None
+    finally:
+        orch.close()
+
+
+def test_a_silent_node_is_named_only_if_sim_time_went_on_without_it(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path, stall_timeout_s=3600.0, heartbeat_timeout_s=1.0)
+    now = time.monotonic()
+    names = {s.node_name for s in orch._specs}
+    mon = FakeMonitor(status_seen={n: (now, 10.0) for n in names})
+    try:
+        mon.status_seen['wave_predictor'] = (now - 5.0, 10.0)  # silent for 5 s of wall time …
+        orch._check_graph(mon, 11.0)  # … but sim time moved 1 s only (< 3 periods): no fault
+        assert orch.fault is None
+        orch._next_check = 0.0
+        with pytest.raises(OrchestratorError, match=r'node predictor does not answer'):
+            orch._check_graph(mon, 14.0)  # 4 s of sim without its /diagnostics
+    finally:
+        orch.close()
+
+
+def test_rogue_publishers_and_clock_jumps_end_the_run_naming_them(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path)
+    try:
+        with pytest.raises(OrchestratorError, match=r"rogue publisher: /clock is also published"):
+            orch._check_graph(FakeMonitor(rogue=["/clock is also published by node 'x'"]), 1.0)
+        orch._next_check = 0.0
+        with pytest.raises(OrchestratorError, match=r'/clock jumped'):
+            orch._check_graph(FakeMonitor(clock_fault='/clock jumped from 1 s to 1001 s'), 1.0)
+    finally:
+        orch.close()
+
+
+def test_check_publishers_false_turns_the_publisher_check_off(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path, check_publishers=False)
+    try:
+        orch._check_graph(FakeMonitor(rogue=['anything']), 1.0)
+        assert orch.fault is None
+    finally:
+        orch.close()
+
+
+def test_a_stop_request_interrupts_with_the_signal(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path)
+    try:
+        stop.request(15)
+        with pytest.raises(RunInterrupted) as info:
+            orch._check_stop()
+        assert info.value.signum == 15 and str(info.value) == 'interrupted by SIGTERM'
+        assert stop.exit_code(info.value.signum) == 143
+    finally:
+        stop.reset()
+        orch.close()
+
+
+def test_monitor_clock_jump_detection(tmp_path: Path) -> None:
+    """GraphMonitor._on_clock: steady ticks pass, a step > 1 s or back is a fault, time holds."""
+    mon = GraphMonitor.__new__(GraphMonitor)  # the callback only, no ROS node
+    mon.sim_time_s, mon.clock_fault, mon.clock_jump_s, mon._last_clock_s = 0.0, None, 1.0, None
+
+    def clock(t: float) -> SimpleNamespace:
+        return SimpleNamespace(clock=SimpleNamespace(sec=int(t), nanosec=round((t % 1) * 1e9)))
+
+    for k in range(100):
+        mon._on_clock(clock(0.02 * k))
+    assert mon.clock_fault is None and mon.sim_time_s == pytest.approx(1.98)
+    mon._on_clock(clock(1001.98))
+    assert mon.clock_fault is not None and 'jumped from 1.980 s to 1001.980 s' in mon.clock_fault
+    assert mon.sim_time_s == pytest.approx(1.98)
+    back = GraphMonitor.__new__(GraphMonitor)
+    back.sim_time_s, back.clock_fault, back.clock_jump_s, back._last_clock_s = 0.0, None, 1.0, None
+    back._on_clock(clock(5.0))
+    back._on_clock(clock(4.98))
+    assert back.clock_fault is not None
+
+
+def test_every_topic_with_a_single_producer_is_guarded(tmp_path: Path) -> None:
+    """expected_publishers covers each data topic a node of the run publishes."""
+    cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0}})
+    guarded = expected_publishers(cfg)
+    for topic in (
+        '/clock',
+        '/deck/pose_measured',
+        '/deck/pose_filtered',
+        '/deck/pose_predicted',
+        '/stewart/leg_command',
+        '/stewart/joint_states',
+        '/platform/pose',
+        '/wave/elevation',
+        '/deck/filter_delay',
+    ):
+        assert len(guarded[topic]) == 1, topic
+    names = {s.node_name for s in node_specs(cfg, tmp_path, 'x')}
+    assert set().union(*guarded.values()) <= names
+
+
+@pytest.mark.parametrize(
+    ('bad', 'ok'), [('../x', 'x'), ('/abs', 'abs'), ('a/b', 'a_b'), ('..', 'r..1'), ('', 'r')]
+)
+def test_run_id_is_one_path_component(bad: str, ok: str) -> None:
+    with pytest.raises(OrchestratorError, match='--run-id'):
+        check_run_id(bad)
+    assert check_run_id(ok) == ok
+
+
+def test_ros_env_sets_rmw_and_discovery_whatever_the_shell_says(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    monkeypatch.setenv('RMW_IMPLEMENTATION', 'rmw_cyclonedds_cpp')
+    env = ros_env(7)
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert env['RMW_IMPLEMENTATION'] == 'rmw_fastrtps_cpp' and env['ROS_DOMAIN_ID'] == '7'
+    assert ros_env(7, 'SUBNET')['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
+
+
+def test_outcome_verdicts() -> None:
+    """Exit-4 causes: commands out of limits at the simulator, deadline misses over the bound."""
+    cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0}})
+    assert outcome_fault(cfg, {'ticks': 1000, 'deadline_misses': 50}) is None  # = 5 %, bound 5 %
+    miss = outcome_fault(cfg, {'ticks': 1000, 'deadline_misses': 51})
+    assert miss is not None and 'exceed run.max_miss_fraction 0.05' in miss
+    bad = outcome_fault(cfg, {'ticks': 1000, 'commands_out_of_limits': 3})
+    assert bad is not None and bad.startswith('3 leg commands out of limits')
+    line = verdict_line({'run_id': 'r', 'exit_code': 4, 'fault': bad})
+    assert line == f'wavecomp: run r FAILED (exit 4): {bad}'
+    assert verdict_line({'run_id': 'r', 'exit_code': 0}) == 'wavecomp: run r OK'
