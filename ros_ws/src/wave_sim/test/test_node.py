@@ -174,6 +174,82 @@ def test_lockstep_waits_for_the_tick_command_and_holds_on_a_miss(ros_context: An
         h.close()
 
 
+def test_commands_outside_the_leg_limits_are_refused_counted_and_the_legs_hold(
+    ros_context: Any,
+) -> None:
+    # Issue 20: any process on the domain can publish a command with the right names and stamp.
+    # Deadlines far away: every tick here is released by a command, never by the wall clock.
+    h = Harness(
+        ros_context,
+        {'sim.duration_s': 0.06, 'sim.deadline_timeout_s': 60.0, 'sim.first_tick_timeout_s': 60.0},
+        answer=False,
+    )
+    applied: list[np.ndarray] = []  # every command the actuator model (the physics) is given
+    command = h.sim.actuators.command
+
+    def spy(lengths: np.ndarray, velocities: np.ndarray) -> None:
+        applied.append(np.array(lengths))
+        command(lengths, velocities)
+
+    h.sim.actuators.command = spy
+    try:
+        h.settle()
+        h.sim.start()
+        g, n0 = h.sim.geometry, h.sim.neutral_lengths
+        # tick 0: a normal command, half the speed limit for one tick from neutral: accepted
+        ok = n0 + 0.5 * g.leg_speed_max_mps * (DT_NS / NS) * np.array([1, -1, 1, -1, 1, -1])
+        h.spin_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 1)
+        h.command(h.got[c.DECK_POSE_MEASURED][0].header.stamp, ok)
+        h.spin_until(lambda: h.sim.tick == 1)
+        h.spin_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 2)
+        stamp = h.got[c.DECK_POSE_MEASURED][1].header.stamp
+        # tick 1: 50 m, 1e6 m, a NaN, and a stroke-legal jump at 15 m/s: all refused
+        nan = ok.copy()
+        nan[2] = np.nan
+        for bad in (np.full(6, 50.0), np.full(6, 1e6), nan, ok + 0.3):
+            h.command(stamp, bad)
+        h.spin_until(lambda: h.sim.stats()[c.COMMANDS_OUT_OF_LIMITS] == 4)
+        counts = h.sim.rejections.counts
+        assert counts[c.REJECT_OUT_OF_LIMITS] == 3 and counts['invalid_values'] == 1
+        # none of them answered the tick or reached the actuators: the legs hold the last accepted
+        assert h.sim.tick == 1 and len(applied) == 1
+        np.testing.assert_array_equal(h.sim.last_cmd[0], ok)
+        # the controller's command (the same lengths: holding) still answers the tick
+        h.answer = True  # from tick 2 on the probe answers with the neutral lengths (0.5 m/s)
+        h.command(stamp, ok)
+        h.spin_until(lambda: h.sim.finished)
+        assert h.sim.misses == 0 and h.sim.tick == 4
+        want = [ok, ok, n0, n0]
+        assert len(applied) == len(want)
+        for got, exp in zip(applied, want):
+            np.testing.assert_array_equal(got, exp)
+        # the count is on /diagnostics, cumulative, beside the rejection reasons
+        h.spin_until(
+            lambda: any(s.message == 'finished' for m in h.got[c.DIAGNOSTICS] for s in m.status)
+        )
+        final = [s for m in h.got[c.DIAGNOSTICS] for s in m.status if s.message == 'finished']
+        values = {kv.key: kv.value for kv in final[0].values}
+        assert values[c.COMMANDS_OUT_OF_LIMITS] == '4'
+        assert values['rejected_out_of_limits'] == '3' and values['rejected_invalid_values'] == '1'
+        assert final[0].level == bytes([1])
+        lengths = np.array([m.position for m in h.got[c.JOINT_STATES]])
+        assert np.all(lengths >= g.leg_min_m) and np.all(lengths <= g.leg_max_m)
+    finally:
+        h.close()
+
+
+def test_a_normal_run_refuses_no_command_and_reports_zero(ros_context: Any) -> None:
+    h = Harness(ros_context, {'sim.duration_s': 0.2})
+    try:
+        h.settle()
+        h.sim.start()
+        h.spin_until(lambda: h.sim.finished)
+        st = h.sim.stats()
+        assert st[c.COMMANDS_OUT_OF_LIMITS] == 0 and st['commands_rejected'] == 0
+    finally:
+        h.close()
+
+
 def test_step_scenario_moves_the_wave_platform(ros_context: Any) -> None:
     h = Harness(
         ros_context,

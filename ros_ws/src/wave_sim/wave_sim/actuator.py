@@ -19,6 +19,20 @@ Per leg, with step h = dt_s, delay d = ⌊delay_s/h + ½⌋ ticks and lag τ = l
    'accel' |ẋ − ẋ_prev|/h ≤ leg_accel_max_mps2, 'speed' |ẋ| ≤ leg_speed_max_mps (on a clip the
    position follows the trapezoid x_prev + (ẋ_prev + ẋ)h/2), 'stroke' x ∈ [leg_min_m, leg_max_m]
    (at an end stop ẋ = 0). The limited state is the actuator's state for the next step.
+
+Command screening (issue 20, :func:`command_violation`): before a command reaches this model,
+wave_sim refuses one that no actuator could follow, so that an accepted command never leaves
+the limits. For the command (L, V) [m, m/s] stamped t, against the last accepted (L₀, t₀):
+
+    leg_min_m ≤ Lᵢ ≤ leg_max_m,   |Vᵢ| ≤ v_max (1 + ε),   |Lᵢ − L₀ᵢ| ≤ v_max (t − t₀)(1 + ε)
+
+with ε = :data:`SPEED_TOLERANCE`. These are the quantities stewart_controller's limiter clamps
+(C3 of :mod:`stewart_controller.compensation`): it clips lengths to the stroke with the same
+doubles, so the stroke test is exact (no tolerance: an accepted command is never outside the
+stroke); its step speed and published velocity stay 1e-9 (relative) inside v_max, and over
+ticks the sim did not accept (missed or refused) its steps add up to at most v_max times the
+stamp difference (triangle inequality), which is why the change is taken over t − t₀ and not
+over one tick.
 """
 
 from __future__ import annotations
@@ -34,6 +48,14 @@ from stewart_controller.geometry import StewartGeometry
 from wavecomp_common.config import ConfigError, param, validate
 
 SATURATION_KINDS = ('stroke', 'speed', 'accel')
+
+#: Relative tolerance ε of the speed tests of :func:`command_violation`. The controller keeps its
+#: speeds 1e-9 inside the limit, but its control period (``control_dt_s`` = 1/rate) and the sim's
+#: stamps (whole nanoseconds, round(1e9/rate) per tick) differ by up to 1e-9 relative at odd rates,
+#: and the length difference of two ~3 m doubles carries ~1e-15 m of rounding; 1e-6 covers both
+#: with room to spare and lets no command through that an actuator could not follow (1 µm/s at
+#: 1 m/s).
+SPEED_TOLERANCE = 1e-6
 
 
 class ActuatorError(ConfigError):
@@ -70,6 +92,60 @@ def delay_steps(delay_s: float, dt_s: float) -> int:
 def applied_delay_s(delay_s: float, dt_s: float) -> float:
     """The transport delay :class:`LegActuators` applies at step ``dt_s`` [s]: d·dt_s (:func:`delay_steps`)."""
     return delay_steps(delay_s, dt_s) * dt_s
+
+
+def command_violation(
+    geom: StewartGeometry,
+    lengths: ArrayLike,
+    velocities: ArrayLike,
+    ref_lengths: ArrayLike,
+    elapsed_s: float,
+) -> str:
+    """Why a leg command is outside the limits ('' = within them); see the module doc.
+
+    Args:
+        geom: stroke [leg_min_m, leg_max_m] and speed limit leg_speed_max_mps.
+        lengths: commanded leg lengths L (6,) [m].
+        velocities: commanded leg velocities V (6,) [m/s].
+        ref_lengths: lengths L₀ (6,) [m] of the last accepted command.
+        elapsed_s: t − t₀ [s], stamp of this command minus that of the last accepted one. At
+            ``elapsed_s <= 0`` only a command with the same lengths passes the speed test.
+
+    Returns:
+        '' or one line naming the first violated limit, its leg and value.
+    """
+    p = np.asarray(lengths, dtype=float)
+    v = np.asarray(velocities, dtype=float)
+    p0 = np.asarray(ref_lengths, dtype=float)
+    if (
+        p.shape != (6,)
+        or v.shape != (6,)
+        or not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)))
+    ):
+        return f'not 6 finite lengths and velocities: {p.tolist()}, {v.tolist()}'
+    g = geom
+    bad = np.flatnonzero((p < g.leg_min_m) | (p > g.leg_max_m))
+    if bad.size:
+        i = int(bad[0])
+        return (
+            f'leg_{i + 1} length {p[i]:.9g} m outside the stroke [{g.leg_min_m}, {g.leg_max_m}] m'
+        )
+    vmax = g.leg_speed_max_mps * (1.0 + SPEED_TOLERANCE)
+    bad = np.flatnonzero(np.abs(v) > vmax)
+    if bad.size:
+        i = int(bad[0])
+        return (
+            f'leg_{i + 1} velocity {v[i]:.9g} m/s beyond the speed limit {g.leg_speed_max_mps} m/s'
+        )
+    step = np.abs(p - p0)
+    bad = np.flatnonzero(step > vmax * max(float(elapsed_s), 0.0))
+    if bad.size:
+        i = int(bad[0])
+        return (
+            f'leg_{i + 1} moves {step[i]:.9g} m in {elapsed_s:.9g} s since the last accepted command: '
+            f'beyond the speed limit {g.leg_speed_max_mps} m/s'
+        )
+    return ''
 
 
 def _vec6(name: str, v: ArrayLike) -> np.ndarray:

@@ -9,6 +9,16 @@ actuator model (transport delay + lag + limits) and physics advances to t_{k+1} 
 the last command is held. In ``realtime`` mode the node paces ticks to the wall clock and never
 waits; it applies the newest command and measures sensor-stamp → command-received latency.
 
+Commands are screened before the actuator model (issue 20; any process on the domain can publish
+one): wrong joint names or point count (``malformed``), non-finite or wrongly sized values
+(``invalid_values``), and lengths outside the stroke or a change since the last accepted command
+faster than the leg speed limit (``out_of_limits``, :func:`wave_sim.actuator.command_violation`)
+are refused: counted by reason (``rejected_<reason>``; ``commands_out_of_limits`` on /diagnostics
+counts the last two, cumulatively), logged (the first of each reason, then every 100th), and the
+legs hold the last accepted command. A refused command answers no tick: in lockstep the tick
+still waits for a command within the limits (a stranger's command cannot take the tick from the
+controller's), and after ``deadline_timeout_s`` it is a counted miss that holds.
+
 Delays (logged once at start): the sensor delay is applied exactly, the measurement at t_k reads
 the true deck at t_k − ``sensor.delay_s`` interpolated between physics-step samples of it (only
 the one or two substeps the interpolation needs are read from PyBullet, see
@@ -32,7 +42,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from stewart_controller.geometry import StewartGeometry
 from stewart_controller.kinematics import inverse_kinematics
-from wave_sim.actuator import ActuatorConfig, LegActuators
+from wave_sim.actuator import ActuatorConfig, LegActuators, command_violation
 from wave_sim.faults import FaultConfig, SensorFaults
 from wave_sim.latency import LatencyHistogram
 from wave_sim.sea import SeaConfig
@@ -151,7 +161,8 @@ class WaveSimNode(Node):
         self.dropout_pending = False  # lockstep: this tick published no measurement
         self.dropout_ticks = 0
         self.dropout_commands = 0  # commands taken while the measurement was missing
-        self.last_cmd_ns: int | None = None  # stamp of the last accepted command
+        # stamp of the last accepted command (None: none yet; the legs rest at neutral)
+        self.last_cmd_ns: int | None = None
         self.platform_ref = WavePlatformReference(self.limits, self.physics_dt)
         self.neutral_lengths = inverse_kinematics(self.geometry, self.geometry.neutral_pose)
         self.world = SimWorld(self.world_cfg, self.geometry)
@@ -349,6 +360,7 @@ class WaveSimNode(Node):
 
     # ---- commands and stepping ------------------------------------------------------------
     def _valid_command(self, msg: JointTrajectory) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lengths (6,), velocities (6,)) of a well-formed finite command; None (counted) if not."""
         if list(msg.joint_names) != list(c.LEG_NAMES) or len(msg.points) != 1:
             self.rejections.reject(
                 'malformed', f'joint_names={list(msg.joint_names)}, points={len(msg.points)}'
@@ -366,39 +378,58 @@ class WaveSimNode(Node):
             return None
         return pos, vel
 
+    def _within_limits(self, cmd: tuple[np.ndarray, np.ndarray], stamp_ns: int) -> bool:
+        """True if ``cmd`` stamped ``stamp_ns`` keeps the leg limits; else counted 'out_of_limits'.
+
+        The reference is the last accepted command; before the first one it is the neutral
+        lengths one tick before tick 0 (the controller starts at rest there, and its first step,
+        answering tick 0 or later, is one limited step from them).
+        """
+        ref_ns = self.last_cmd_ns if self.last_cmd_ns is not None else -self.sim.control_dt_ns
+        why = command_violation(self.geometry, *cmd, self.last_cmd[0], (stamp_ns - ref_ns) / NS)
+        if why:
+            self.rejections.reject(c.REJECT_OUT_OF_LIMITS, f'command for {stamp_ns} ns: {why}')
+            return False
+        return True
+
     def _on_command(self, msg: JointTrajectory) -> None:
         if not self.running:
             return
         stamp_ns = stamp_to_ns(msg.header.stamp)
         cmd = self._valid_command(msg)
+        if cmd is None:
+            return  # refused for its content (counted): never applied, answers no tick
         if self.sim.mode == 'realtime':
-            if cmd is not None and stamp_ns == self.awaiting_ns:
-                self.last_cmd = cmd
+            if self.last_cmd_ns is not None and stamp_ns <= self.last_cmd_ns:
+                self.rejections.reject(
+                    'stale_stamp', f'command for {stamp_ns} ns after one for {self.last_cmd_ns} ns'
+                )
+                return
+            if not self._within_limits(cmd, stamp_ns):
+                return
+            # the answer to this tick, or a late answer to an older one: the newest command
+            self.last_cmd, self.last_cmd_ns = cmd, stamp_ns
+            if stamp_ns == self.awaiting_ns:
                 self.fresh_command = True
                 self.latency.add(time.monotonic() - self.tick_wall)
-            elif cmd is not None:
-                self.last_cmd = cmd  # late answer to an older tick: still the newest command
             return
         if (
             self.dropout_pending
-            and cmd is not None
             and stamp_ns <= self.t_ns
             and (self.last_cmd_ns is None or stamp_ns > self.last_cmd_ns)
         ):
-            self.last_cmd, self.last_cmd_ns = (
-                cmd,
-                stamp_ns,
-            )  # newest command: applied at the next step
-            self.dropout_commands += 1
+            if self._within_limits(cmd, stamp_ns):  # newest command: applied at the next step
+                self.last_cmd, self.last_cmd_ns = cmd, stamp_ns
+                self.dropout_commands += 1
             return
         if stamp_ns != self.awaiting_ns:
             self.rejections.reject(
                 'stale_stamp', f'command for {stamp_ns} ns while at {self.awaiting_ns} ns'
             )
             return
-        if cmd is not None:
-            self.last_cmd = cmd
-            self.last_cmd_ns = stamp_ns
+        if not self._within_limits(cmd, stamp_ns):
+            return  # the tick waits on for a command within the limits (or its deadline)
+        self.last_cmd, self.last_cmd_ns = cmd, stamp_ns
         self.latency.add(time.monotonic() - self.tick_wall)
         self._advance()
 
@@ -468,13 +499,20 @@ class WaveSimNode(Node):
 
     # ---- diagnostics ----------------------------------------------------------------------
     def stats(self) -> dict[str, object]:
-        """Counters of the run so far (also on /diagnostics)."""
+        """Counters of the run so far (also on /diagnostics).
+
+        ``commands_out_of_limits``: commands refused for their values since the start
+        (``rejected_invalid_values`` + ``rejected_out_of_limits``: non-finite, outside the stroke
+        or too fast); none of them reached the actuator model.
+        """
         lat = self.latency
         out: dict[str, object] = {
             'sim_time_s': self.t_ns / NS,
             'ticks': self.tick,
             'deadline_misses': self.misses,
             'commands_rejected': self.rejections.total,
+            c.COMMANDS_OUT_OF_LIMITS: self.rejections.counts['invalid_values']
+            + self.rejections.counts[c.REJECT_OUT_OF_LIMITS],
             'incompatible_qos': self.qos_watch.incompatible_total,
             'latency_p50_ms': 1e3 * lat.percentile(50),
             'latency_p99_ms': 1e3 * lat.percentile(99),

@@ -23,6 +23,16 @@ FRAME_PLATFORM = 'platform'
 
 LEG_NAMES = tuple(f'leg_{i}' for i in range(1, 7))
 
+#: Rejection reasons of the range checks (issue 20), counted by ``Rejections.reject`` and shown on
+#: /diagnostics as ``rejected.<reason>`` / ``rejected_<reason>`` like every other reason.
+#: wave_sim: a leg command outside the stroke, or faster than the leg speed limit.
+REJECT_OUT_OF_LIMITS = 'out_of_limits'
+#: the chain's nodes: a deck pose beyond the physical plausibility bounds of the node's config.
+REJECT_OUT_OF_RANGE = 'out_of_range'
+#: wave_sim /diagnostics key: cumulative count of leg commands refused for their values
+#: (non-finite, outside the stroke or too fast); the orchestrator fails a run on any.
+COMMANDS_OUT_OF_LIMITS = 'commands_out_of_limits'
+
 #: Data topics: reliable, deep enough that lockstep never drops (one message in flight per tick).
 DATA_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
