@@ -5,6 +5,8 @@ hinf_filter:
     bypass: false
     gap_reset_s: 0.5
     frozen_after_s: 0.2
+    max_abs_position_m: 20.0
+    max_abs_angle_rad: 0.8
     design.form: lines
     design.xi: 0.02
     design.omega0_rad_s: 1.1423973285781066

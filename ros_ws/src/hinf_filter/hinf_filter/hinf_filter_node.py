@@ -9,6 +9,11 @@ Input checks (counted by reason on /diagnostics, logged, state untouched):
 
 * ``out_of_order`` / ``duplicate``: stamp earlier than / equal to the last handled stamp
   (accepted or answered) -> nothing is published;
+* ``out_of_range``: a finite pose beyond the physical plausibility bounds ``max_abs_position_m``
+  (|x|, |y|, |z|) or ``max_abs_angle_rad`` (|roll|, |pitch|) -> nothing is published and the
+  stamp is *not* taken as handled, so the real sensor's sample with the same stamp is still
+  filtered (issue 20: any process on the domain can publish on the input topic, and rclpy does
+  not say which publisher a sample came from; such a sample must not take the tick);
 * ``nan`` / ``inf`` / ``zero_quaternion``: non-finite position or orientation, or a zero
   quaternion;
 * ``frozen``: the measurement (all seven pose numbers, bit for bit) has not changed for
@@ -57,6 +62,7 @@ from wavecomp_common.contract import (
     DECK_POSE_MEASURED,
     FILTER_DELAY,
     FILTER_DELAY_QOS,
+    REJECT_OUT_OF_RANGE,
 )
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.filter_delay import fill_status
@@ -84,9 +90,36 @@ class HinfNodeConfig:
         's',
         'a measurement unchanged (bit for bit) for this long is a frozen sensor (0 = off)',
     )
+    max_abs_position_m: float = param(
+        20.0,
+        1.0,
+        1000.0,
+        'm',
+        'plausibility bound of the input deck pose: |x|, |y| or |z| above it is refused '
+        "(out_of_range) and not taken as that stamp's sample; 20 m is twice the largest heave "
+        'travel a wave platform may be given (10 m) and far below a rogue value',
+    )
+    max_abs_angle_rad: float = param(
+        0.8,
+        0.05,
+        3.2,
+        'rad',
+        'plausibility bound of the input deck pose: |roll| or |pitch| above it is refused '
+        '(out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the wave '
+        "platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def out_of_range(self, v6: np.ndarray) -> str:
+        """Why pose vector ``v6`` [x, y, z, roll, pitch, yaw] is implausible ('' = plausible)."""
+        pos, ang = np.abs(v6[:3]), np.abs(v6[3:5])
+        if np.any(pos > self.max_abs_position_m):
+            return f'position {v6[:3].tolist()} m beyond +-{self.max_abs_position_m} m'
+        if np.any(ang > self.max_abs_angle_rad):
+            return f'roll, pitch {v6[3:5].tolist()} rad beyond +-{self.max_abs_angle_rad} rad'
+        return ''
 
 
 @dataclass(frozen=True)
@@ -164,6 +197,11 @@ class HinfFilterNode(Node):
             self._answer_invalid(msg, t_ns)
         if verdict:
             return
+        v6 = pose_to_vector(msg.pose)
+        implausible = self.node_cfg.out_of_range(v6)
+        if implausible:  # not answered, stamp not handled: the real sample is still taken
+            self.rejections.reject(REJECT_OUT_OF_RANGE, f'stamp {t_ns} ns: {implausible}')
+            return
         if self._is_frozen(msg, t_ns):
             self.rejections.reject(
                 'frozen', f'measurement unchanged since stamp {self._same_since_ns} ns'
@@ -172,7 +210,6 @@ class HinfFilterNode(Node):
             return
         if self._t0_ns is None:
             self._t0_ns = t_ns
-        v6 = pose_to_vector(msg.pose)
         hrp = self.bank.update((t_ns - self._t0_ns) / NS, hrp_of(v6))
         if len(self.bank.delay_events) > self.delay_announced:
             self._announce(msg)
@@ -264,7 +301,7 @@ class HinfFilterNode(Node):
 
     # ---------------------------------------------------------------- parameters
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """``bypass`` may change at runtime; design and gap parameters need a restart."""
+        """``bypass`` may change at runtime; design, gap and plausibility parameters need a restart."""
         for p in params:
             if p.name == 'bypass':
                 if p.type_ != Parameter.Type.BOOL:
@@ -273,6 +310,10 @@ class HinfFilterNode(Node):
                 return SetParametersResult(
                     successful=False,
                     reason=f'{p.name}: restart the node to change the filter design',
+                )
+            elif p.name in ('max_abs_position_m', 'max_abs_angle_rad'):
+                return SetParametersResult(
+                    successful=False, reason=f'{p.name}: restart the node to change it'
                 )
         for p in params:
             if p.name == 'bypass':

@@ -195,6 +195,54 @@ def test_bad_inputs_are_counted_answered_or_dropped_and_never_corrupt_the_state(
     assert h.node.published == len(h.out) == 15
 
 
+@pytest.mark.parametrize(
+    ('xyz', 'rpy'),
+    [
+        ((0.0, 0.0, 1e4), (0.0, 0.0, 0.0)),
+        ((-25.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+        (None, (0.0, 1.2, 0.0)),
+    ],
+    ids=['z_1e4_m', 'x_25_m', 'pitch_1.2_rad'],
+)
+def test_an_implausible_pose_is_refused_and_the_real_sample_with_its_stamp_is_filtered(
+    harness: Callable[..., Harness],
+    xyz: tuple[float, float, float] | None,
+    rpy: tuple[float, float, float],
+) -> None:
+    # Issue 20: a stranger on the domain publishes a rogue measurement stamped like the sensor's
+    # next sample, just before it. It must neither be filtered nor take that stamp.
+    h = harness()
+    ref = HinfFilterBank(HinfConfig(), gap_reset_s=0.5)
+    for k in range(10):
+        real = _sample(k)
+        if k == 5:
+            n = len(h.out)
+            h.send(T0_NS + k * DT_NS, xyz or real[0], rpy, wait=False)
+            h.settle(0.3)
+            assert len(h.out) == n, 'the rogue sample was answered'
+            assert h.node.rejections.counts['out_of_range'] == 1
+        h.send(T0_NS + k * DT_NS, *real)
+        exp = ref.update(k * DT_NS / NS, np.array([real[0][2], real[1][0], real[1][1]]))
+        assert _stamp_ns(h.out[-1]) == T0_NS + k * DT_NS
+        np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
+    assert h.node.accepted == 10 and len(h.out) == 10 and h.node.invalid_outputs == 0
+    assert dict(h.node.rejections.counts) == {'out_of_range': 1}
+    assert h.node.diagnostics_values()['rejected.out_of_range'] == 1
+
+
+def test_the_plausibility_bounds_are_parameters_with_ranges(
+    harness: Callable[..., Harness],
+) -> None:
+    h = harness([Parameter('max_abs_position_m', value=1.0)])
+    h.send(T0_NS, (0.0, 0.0, 1.5), (0.0, 0.0, 0.0), wait=False)
+    h.settle(0.2)
+    assert h.out == [] and h.node.rejections.counts['out_of_range'] == 1
+    desc = h.node.describe_parameter('max_abs_angle_rad')
+    assert desc.floating_point_range[0].from_value > 0.0
+    result = h.node.set_parameters([Parameter('max_abs_angle_rad', value=1.0)])[0]
+    assert not result.successful and 'restart' in result.reason
+
+
 def test_rejected_first_sample_is_answered_as_invalid(harness: Callable[..., Harness]) -> None:
     h = harness()
     xyz, rpy = _sample(0)

@@ -34,3 +34,5 @@ stewart_controller:
     controller.cond_max: 1000.0
     control_dt_s: 0.02
     diagnostics_period_s: 1.0
+    max_abs_position_m: 20.0
+    max_abs_angle_rad: 0.8

@@ -5,6 +5,11 @@ trajectory_msgs/JointTrajectory is published, stamped t:
 
 - out-of-order or already-answered stamp (t <= the last command's stamp): rejected, nothing
   published (lockstep already has its answer);
+- a pose beyond the physical plausibility bounds (``max_abs_position_m`` on |x|, |y|, |z|,
+  ``max_abs_angle_rad`` on |roll|, |pitch|, every pose of the Path): rejected ``out_of_range``,
+  nothing published and the stamp *not* taken as answered, so the predictor's own Path with the
+  same stamp is still answered (issue 20: any process on the domain can publish a Path, and rclpy
+  does not say which publisher a sample came from; a stranger's Path must not take the tick);
 - invalid Path (empty, too long, wrong frame, non-finite, pose stamps not strictly increasing)
   or stale (node clock - t > stale_timeout_s): rejected and answered with ``hold()``;
 - otherwise the deck pose at t + τ is linearly interpolated from the Path (the last pose if τ is
@@ -54,6 +59,7 @@ from wavecomp_common.contract import (
     JOINT_STATES,
     LEG_COMMAND,
     LEG_NAMES,
+    REJECT_OUT_OF_RANGE,
 )
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.filter_delay import DelayChange, parse_status, scheduled_delay_s
@@ -81,9 +87,49 @@ class NodeConfig:
         's',
         'stamp period of the FK check of /stewart/joint_states (0 = every message)',
     )
+    max_abs_position_m: float = param(
+        20.0,
+        1.0,
+        1000.0,
+        'm',
+        'plausibility bound of the forecast deck poses: |x|, |y| or |z| above it in any pose '
+        "refuses the Path (out_of_range) unanswered; 20 m is twice the largest heave travel a "
+        'wave platform may be given (10 m) and far below a rogue value',
+    )
+    max_abs_angle_rad: float = param(
+        0.8,
+        0.05,
+        3.2,
+        'rad',
+        'plausibility bound of the forecast deck poses: |roll| or |pitch| above it refuses the '
+        'Path (out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the '
+        "wave platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def out_of_range(self, raw: np.ndarray) -> str:
+        """Why poses ``raw`` (N, 7) [x y z qx qy qz qw] (finite, non-zero quaternions) are
+        implausible ('' = all plausible); roll and pitch as :func:`wavecomp_common.pose.rpy_from_quat`."""
+        pos = np.abs(raw[:, :3])
+        if np.any(pos > self.max_abs_position_m):
+            i = int(np.flatnonzero(np.any(pos > self.max_abs_position_m, axis=1))[0])
+            return (
+                f'poses[{i}] position {raw[i, :3].tolist()} m beyond +-{self.max_abs_position_m} m'
+            )
+        q = raw[:, 3:] / np.linalg.norm(raw[:, 3:], axis=1, keepdims=True)
+        x, y, z, w = q.T
+        roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+        pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+        bad = (np.abs(roll) > self.max_abs_angle_rad) | (np.abs(pitch) > self.max_abs_angle_rad)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            return (
+                f'poses[{i}] roll, pitch [{roll[i]:.6g}, {pitch[i]:.6g}] rad beyond '
+                f'+-{self.max_abs_angle_rad} rad'
+            )
+        return ''
 
 
 class StewartControllerNode(Node):
@@ -171,6 +217,9 @@ class StewartControllerNode(Node):
             stamps[i] = stamp_to_ns(ps.header.stamp)
         if not np.all(np.isfinite(raw)) or np.any(np.linalg.norm(raw[:, 3:], axis=1) < 1e-9):
             return ('non_finite', 'non-finite position or invalid quaternion', *empty)
+        implausible = self.node_cfg.out_of_range(raw)
+        if implausible:
+            return (REJECT_OUT_OF_RANGE, implausible, *empty)
         if n > 1 and np.any(np.diff(stamps) <= 0):
             return ('stamps_not_increasing', 'pose stamps must increase strictly', *empty)
         t_rel = (stamps - stamp_to_ns(msg.header.stamp)).astype(float) * 1e-9
@@ -232,6 +281,9 @@ class StewartControllerNode(Node):
             self.rejections.reject(
                 kind, f'stamp {stamp_ns} ns <= last command {self._last_cmd_ns} ns'
             )
+            return
+        if reason == REJECT_OUT_OF_RANGE:  # unanswered: the predictor's Path is still answered
+            self.rejections.reject(reason, f'stamp {stamp_ns} ns: {detail}')
             return
         now_ns = self.get_clock().now().nanoseconds
         if not reason and now_ns > 0 and now_ns - stamp_ns > self._stale_ns:

@@ -232,6 +232,42 @@ def test_bad_paths_are_rejected_counted_and_held(harness_factory) -> None:
     assert np.all(pos >= geom.leg_min_m) and np.all(pos <= geom.leg_max_m)
 
 
+@pytest.mark.parametrize('rogue', ['z_1e4_m', 'pitch_1_rad'])
+def test_an_implausible_path_is_refused_unanswered_and_the_predictors_path_is_answered(
+    harness_factory, rogue: str
+) -> None:
+    # Issue 20: a stranger's Path stamped like the predictor's next one, sent just before it, must
+    # neither be answered nor take the stamp (the real Path would then be a duplicate).
+    h = harness_factory()
+    t = [T0_NS + k * DT_NS for k in range(6)]
+    for s in t[:3]:
+        h.send(make_path(s))
+    bad = make_path(t[3])
+    if rogue == 'z_1e4_m':
+        for ps in bad.poses:
+            ps.pose.position.z = 1e4
+    else:  # one pose of the forecast pitched by 1 rad
+        vector_to_pose(np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0]), bad.poses[20].pose)
+    h.send(bad, answered=False)
+    assert len(h.cmds) == 3 and h.node.rejections.counts['out_of_range'] == 1
+    for s in t[3:]:
+        h.send(make_path(s))
+    h.settle()
+    assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == t
+    assert dict(h.node.rejections.counts) == {'out_of_range': 1}
+    assert h.node.counts['mode_track'] == 6  # every tick answered from the predictor's Path
+    # the commands are the pure controller's for the same Paths, as if there were no stranger
+    ref = CompensationController(h.node.geom, h.node.cfg, 0.02)
+    expect = []
+    for s in t:
+        path = make_path(s)
+        t_rel = np.array([(stamp_to_ns(p.header.stamp) - s) / NS for p in path.poses])
+        poses = np.array([pose_to_vector(p.pose) for p in path.poses])
+        smp = sample_trajectory(t_rel, poses, ref.lead_time_s)
+        expect.append(ref.command(s / NS, smp.pose, smp.velocity).lengths)
+    np.testing.assert_allclose(_positions(h.cmds), expect, atol=1e-9)
+
+
 def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factory) -> None:
     """With sim time: no Paths → hold, then neutral return, stamped with the clock; a late Path
     for an answered tick is not answered again; /diagnostics once per sim second."""

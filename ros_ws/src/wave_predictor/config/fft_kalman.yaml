@@ -9,6 +9,8 @@ wave_predictor:
     coast_limit_s: 1.0
     diagnostics_period_s: 1.0
     fusion_alpha: 0.3
+    max_abs_position_m: 20.0
+    max_abs_angle_rad: 0.8
     window_s: 120.0
     min_window_s: 10.0
     n_harmonics: 8

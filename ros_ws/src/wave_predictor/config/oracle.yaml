@@ -9,6 +9,8 @@ wave_predictor:
     coast_limit_s: 1.0
     diagnostics_period_s: 1.0
     fusion_alpha: 0.3
+    max_abs_position_m: 20.0
+    max_abs_angle_rad: 0.8
     input_delay_s: 0.0
     use_true_offset: true
     sea.preset: beaufort_4

@@ -221,6 +221,40 @@ def test_bad_inputs_are_rejected_counted_and_answered_without_corrupting_the_sta
     assert h.node.accepted == 201 and before.shape == _hrp(path).shape
 
 
+@pytest.mark.parametrize(
+    ('xyz', 'rpy'),
+    [
+        ((0.0, 0.0, 1e4), (0.0, 0.0, 0.0)),
+        ((0.0, 30.0, 0.0), (0.0, 0.0, 0.0)),
+        (None, (-1.0, 0.0, 0.0)),
+    ],
+    ids=['z_1e4_m', 'y_30_m', 'roll_-1_rad'],
+)
+def test_an_implausible_pose_is_refused_and_the_filters_sample_with_its_stamp_is_taken(
+    harness: Callable[..., Harness],
+    xyz: tuple[float, float, float] | None,
+    rpy: tuple[float, float, float],
+) -> None:
+    # Issue 20: a rogue z = 1e4 m on /deck/pose_filtered, stamped like the filter's next sample and
+    # sent just before it, was taken and the real sample then dropped as a duplicate.
+    h = harness(
+        'persistence', [Parameter('horizon_s', value=0.2), Parameter('fusion_alpha', value=1.0)]
+    )
+    for k in range(10):
+        real = _sample(k)
+        if k == 5:
+            h.send(T0_NS + k * DT_NS, xyz or real[0], rpy, expect=False)
+            assert h.node.rejections.counts['out_of_range'] == 1
+        path = h.send(T0_NS + k * DT_NS, *real)
+        assert path is not None and _ns(path.header.stamp) == T0_NS + k * DT_NS
+        v0 = pose_to_vector(path.poses[0].pose)  # persistence: the newest input, the real one
+        assert v0[2] == pytest.approx(real[0][2], abs=1e-9)
+        assert v0[3] == pytest.approx(real[1][0], abs=1e-9)
+    assert h.node.accepted == 10 and len(h.out) == 10 and h.node.coasted == 0
+    assert dict(h.node.rejections.counts) == {'out_of_range': 1}
+    assert h.node.diagnostics_values()['rejected.out_of_range'] == 1
+
+
 def test_bad_first_sample_is_answered_with_an_empty_path(harness: Callable[..., Harness]) -> None:
     h = harness('persistence')
     path = h.send(

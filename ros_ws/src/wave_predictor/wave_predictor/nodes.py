@@ -14,6 +14,11 @@ Input checks (counted by reason on /diagnostics, logged throttled, predictor sta
 
 * ``out_of_order`` / ``duplicate`` stamp (<= the last handled one): nothing is published (that
   tick was already answered);
+* ``out_of_range``: a finite pose beyond the plausibility bounds ``max_abs_position_m`` (|x|,
+  |y|, |z|) or ``max_abs_angle_rad`` (|roll|, |pitch|): nothing is published and the stamp is
+  *not* taken as handled, so the filter's sample with the same stamp is still accepted (issue 20:
+  any process on the domain can publish here, and rclpy does not say which publisher a sample
+  came from; a stranger's sample must not take the tick);
 * ``nan`` / ``inf`` / ``zero_quaternion`` with a newer stamp (the filter answers an invalid or
   frozen measurement with an all-NaN sample): the predictor *coasts*: the Path at that stamp is
   the open-loop forecast of the current model from the last good sample, for up to
@@ -25,7 +30,8 @@ Input checks (counted by reason on /diagnostics, logged throttled, predictor sta
   (``gap_resets``; said on /diagnostics at once).
 
 Parameters: the node's (:class:`PredictorNodeConfig`: ``horizon_s``, ``path_dt_s``,
-``sample_dt_s``, ``gap_reset_s``, ``diagnostics_period_s``) and the chosen predictor's config
+``sample_dt_s``, ``gap_reset_s``, ``coast_limit_s``, ``fusion_alpha``, ``max_abs_position_m``,
+``max_abs_angle_rad``, ``diagnostics_period_s``) and the chosen predictor's config
 fields, unprefixed (``window_s``, ``n_harmonics``, ... for fft_kalman; ``order_s``, ``memory_s``,
 ... for ar). The oracle adds, under wave_sim's own names, what it mirrors of the simulator:
 ``sea.*`` (SeaConfig), ``ship.*`` (ShipConfig), ``wave_platform.*`` (WavePlatformLimits),
@@ -65,6 +71,7 @@ from wavecomp_common.contract import (
     DECK_POSE_PREDICTED,
     DECK_POSE_TRUE,
     FRAME_WORLD,
+    REJECT_OUT_OF_RANGE,
 )
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
@@ -188,6 +195,10 @@ class PredictorNode(Node):
         if verdict:
             return
         v6 = pose_to_vector(msg.pose)
+        implausible = self.cfg.out_of_range(v6)
+        if implausible:  # not answered, stamp not handled: the filter's sample is still taken
+            self.rejections.reject(REJECT_OUT_OF_RANGE, f'stamp {t_ns} ns: {implausible}')
+            return
         if self._good_ns is not None and (t_ns - self._good_ns) / NS > self.cfg.gap_reset_s:
             gap = (t_ns - self._good_ns) / NS
             self.predictor.reset()

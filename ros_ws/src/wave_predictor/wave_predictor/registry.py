@@ -6,6 +6,8 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
 from wave_predictor.base import Predictor
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
@@ -57,6 +59,24 @@ class PredictorNodeConfig:
         'forecast fusion: weight of the newest forecast of each future instant '
         '(1 = off; wave_predictor.fusion)',
     )
+    max_abs_position_m: float = param(
+        20.0,
+        1.0,
+        1000.0,
+        'm',
+        'plausibility bound of the input deck pose: |x|, |y| or |z| above it is refused '
+        "(out_of_range) and not taken as that stamp's sample; 20 m is twice the largest heave "
+        'travel a wave platform may be given (10 m) and far below a rogue value',
+    )
+    max_abs_angle_rad: float = param(
+        0.8,
+        0.05,
+        3.2,
+        'rad',
+        'plausibility bound of the input deck pose: |roll| or |pitch| above it is refused '
+        '(out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the wave '
+        "platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -71,6 +91,15 @@ class PredictorNodeConfig:
     def n_poses(self) -> int:
         """Poses per Path: round(horizon_s / path_dt_s) + 1."""
         return int(round(self.horizon_s / self.path_dt_s)) + 1
+
+    def out_of_range(self, v6: np.ndarray) -> str:
+        """Why pose vector ``v6`` [x, y, z, roll, pitch, yaw] is implausible ('' = plausible)."""
+        pos, ang = np.abs(v6[:3]), np.abs(v6[3:5])
+        if np.any(pos > self.max_abs_position_m):
+            return f'position {v6[:3].tolist()} m beyond +-{self.max_abs_position_m} m'
+        if np.any(ang > self.max_abs_angle_rad):
+            return f'roll, pitch {v6[3:5].tolist()} rad beyond +-{self.max_abs_angle_rad} rad'
+        return ''
 
 
 @dataclasses.dataclass(frozen=True)
