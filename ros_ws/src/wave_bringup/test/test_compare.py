@@ -11,6 +11,7 @@ import csv
 import importlib.util
 import json
 import math
+import os
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -305,3 +306,39 @@ def test_small_real_matrix(tmp_path: Path) -> None:
             assert math.isfinite(float(row[f'{k}_mean'])), (row['predictor'], k)
     for r in runs:
         assert (out / r['report']).exists()
+
+
+def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) -> None:
+    """SIGTERM during `wavecomp compare`: the run going ends (its runner sees the request), no new
+    run starts (each is recorded 'not run: interrupted by SIGTERM'), the tables are written and
+    the exit code is 143."""
+    import signal
+
+    from wave_bringup import stop
+    from wave_bringup.compare import compare_main
+
+    started: list[str] = []
+
+    def runner(
+        cfg: Any, runs_dir: Path, run_id: str, progress: bool, quiet: bool
+    ) -> dict[str, Any]:
+        started.append(run_id)
+        os.kill(os.getpid(), signal.SIGTERM)  # the signal arrives while this run is going
+        return {'exit_code': 143, 'fault': 'interrupted by SIGTERM'}
+
+    argv = ['--predictors', 'persistence', '--sea-states', '4', '--seeds', '1-3']
+    argv += ['--duration', '8', '--warmup', '2', '--out', str(tmp_path), '--quiet', '--no-report']
+    try:
+        code = compare_main(argv, runner=runner)
+    finally:
+        stop.reset()
+    assert code == 143
+    assert started == ['persistence_beaufort_4_s1']
+    with (tmp_path / 'runs.csv').open() as fh:
+        faults = {r['run_id']: r['fault'] for r in csv.DictReader(fh)}
+    assert faults == {
+        'persistence_beaufort_4_s1': 'interrupted by SIGTERM',
+        'persistence_beaufort_4_s2': 'not run: interrupted by SIGTERM',
+        'persistence_beaufort_4_s3': 'not run: interrupted by SIGTERM',
+    }
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handlers are put back

@@ -29,6 +29,7 @@ import html
 import json
 import math
 import os
+import signal
 import sys
 import threading
 import time
@@ -40,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from wave_bringup import stop as stop_request
 from wave_bringup.landing import LIMITS_SOURCE, LandingLimits
 
 #: table columns: key, header, unit, extractor from (metrics, landing summary, duration_s)
@@ -311,6 +313,16 @@ def run_matrix(
     log = out / 'runs.jsonl'
 
     def work(spec: RunSpec) -> RunRecord:
+        signum = stop_request.requested()
+        if signum is not None:  # SIGINT/SIGTERM/SIGHUP: the runs going stop in order, no new one
+            return RunRecord(
+                spec.predictor,
+                spec.sea_state,
+                spec.seed,
+                spec.run_id,
+                str(runs_dir / spec.run_id),
+                fault=f'not run: interrupted by {signal.Signals(signum).name}',
+            )
         try:
             cfg = make_cfg(spec)
         except Exception as exc:  # noqa: BLE001 - e.g. ConfigError for this predictor/sea
@@ -755,18 +767,19 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
 
     specs = matrix(predictors, seas, seeds)
     t0 = time.monotonic()
-    records = run_matrix(
-        specs,
-        make_cfg,
-        out,
-        jobs=args.jobs,
-        limits=limits,
-        report=not args.no_report,
-        frames=not args.no_frames,
-        resume=args.resume,
-        progress=not args.quiet,
-        runner=runner,
-    )
+    with stop_request.stop_on_signals():
+        records = run_matrix(
+            specs,
+            make_cfg,
+            out,
+            jobs=args.jobs,
+            limits=limits,
+            report=not args.no_report,
+            frames=not args.no_frames,
+            resume=args.resume,
+            progress=not args.quiet,
+            runner=runner,
+        )
     meta = {
         'created': _dt.datetime.now().isoformat(timespec='seconds'),
         'predictors': predictors,
@@ -792,6 +805,14 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
     )
     for r in failed:
         print(f'wavecomp compare: FAILED {r.run_id}: {r.fault}', file=sys.stderr)
+    signum = stop_request.requested()
+    if signum is not None:
+        print(
+            f'wavecomp compare: interrupted by {signal.Signals(signum).name}: the tables hold the '
+            'runs that finished; --resume runs the rest',
+            file=sys.stderr,
+        )
+        return stop_request.exit_code(signum)
     return 1 if failed else 0
 
 
