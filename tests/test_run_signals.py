@@ -57,14 +57,16 @@ def wait_gone(run_dir: Path, timeout_s: float) -> dict[int, str]:
     return left
 
 
-def start_run(out: Path, run_id: str, *extra: str) -> subprocess.Popen[str]:
-    """`wavecomp run` (60 s of sim, more than any test waits) in its own process group."""
+def start_run(
+    out: Path, run_id: str, *extra: str, duration_s: float = 60.0
+) -> subprocess.Popen[str]:
+    """`wavecomp run` (by default 60 s of sim, more than any test waits) in its own group."""
     return subprocess.Popen(
         [
             *WAVECOMP,
             'run',
             '--duration',
-            '60',
+            str(duration_s),
             '--set',
             'run.warmup_s=1',
             '--no-report',
@@ -258,6 +260,49 @@ def test_a_rogue_publisher_on_the_runs_domain_ends_the_run_naming_it(
     m = json.loads((run_dir / 'metrics.json').read_text())
     assert topic in m['fault']
     assert 'Traceback' not in stderr
+    assert not wait_gone(run_dir, GONE_WITHIN_S)
+
+
+def test_rogue_commands_never_reach_the_physics_and_fail_the_run(tmp_path: Path) -> None:
+    """With the publisher check off, a stranger's 50 m leg commands are refused by wave_sim
+    (counted, legs held): the run finishes but exits 4 saying how many, never 0."""
+    run_dir = tmp_path / 'unsafe'
+    proc = start_run(tmp_path, 'unsafe', '--set', 'run.check_publishers=false', duration_s=8.0)
+    wait_running(proc, run_dir)
+    did = yaml.safe_load((run_dir / 'config.yaml').read_text())['_resolved']['ros_domain_id']
+    env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    rogue = subprocess.Popen(
+        [sys.executable, '-c', ROGUE, str(did), '/stewart/leg_command'],
+        env=env,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        rogue.kill()
+        rogue.communicate()
+    assert proc.returncode == 4, (stdout, stderr[-2000:])
+    m = json.loads((run_dir / 'metrics.json').read_text())
+    refused = m['sim_stats']['commands_out_of_limits']
+    assert refused > 0
+    first = stdout.splitlines()[0]
+    assert first.endswith(
+        f'FAILED (exit 4): {refused} leg commands out of limits reached wave_sim '
+        '(rejected there, last good held)'
+    ), first
+    # what the legs did: the joint states never leave the stroke
+    from rosbags.highlevel import AnyReader
+
+    from wave_bringup.config import load_config
+
+    geom = load_config(None, {}).geometry  # the run used the default geometry
+    with AnyReader([run_dir]) as r:
+        conns = [c for c in r.connections if c.topic == '/stewart/joint_states']
+        lengths = [list(r.deserialize(raw, c.msgtype).position) for c, _t, raw in r.messages(conns)]
+    assert lengths and all(
+        geom.leg_min_m - 1e-9 <= x <= geom.leg_max_m + 1e-9 for row in lengths for x in row
+    )
     assert not wait_gone(run_dir, GONE_WITHIN_S)
 
 

@@ -19,6 +19,7 @@ from wave_bringup.orchestrator import (
     save_json,
 )
 from wave_bringup.series import load_series
+from wavecomp_common.contract import COMMANDS_OUT_OF_LIMITS
 
 
 def run_experiment(
@@ -128,6 +129,8 @@ def _run_experiment(
         orch.close()
     if 'fault_injected' in orch.result:  # issue 9: what the orchestrator injected, and when
         metrics['fault_injected'] = orch.result['fault_injected']
+    if orch.result.get('rogue_publishers'):  # every stranger seen, not only the first
+        metrics['rogue_publishers'] = orch.result['rogue_publishers']
     if orch.result.get('restarts'):  # nodes that died and were restarted (run.restart_dead_nodes)
         metrics['restarts'] = orch.result['restarts']
     metrics['process_usage'] = res.get('process_usage', {})
@@ -196,7 +199,7 @@ def outcome_fault(cfg: ExperimentConfig, sim_stats: dict[str, Any]) -> str | Non
     somebody else did). Deadline misses above ``run.max_miss_fraction`` of the ticks: the loop
     ran on held commands too often to be a result.
     """
-    bad = int(sim_stats.get('commands_out_of_limits', 0) or 0)
+    bad = int(sim_stats.get(COMMANDS_OUT_OF_LIMITS, 0) or 0)
     if bad:
         return f'{bad} leg commands out of limits reached wave_sim (rejected there, last good held)'
     ticks = int(sim_stats.get('ticks', 0) or 0)

@@ -143,6 +143,20 @@ def node_specs(
     ctrl_cfg.update({f'controller.{k}': v for k, v in lead_time_parts(cfg).items()})
     ctrl = {'control_dt_s': dt, **ctrl_cfg, **flatten(cfg.geometry, 'geometry.')}
 
+    # issue 20: the chain's deck-pose plausibility bounds, each node's own default (one source)
+    from hinf_filter.hinf_filter_node import HinfNodeConfig
+    from stewart_controller.stewart_controller_node import NodeConfig as ControllerNodeConfig
+    from wave_predictor.registry import PredictorNodeConfig
+
+    for params, node_cfg in (
+        (filt, HinfNodeConfig()),
+        (pred, PredictorNodeConfig()),
+        (ctrl, ControllerNodeConfig()),
+    ):
+        params.update(
+            {k: getattr(node_cfg, k) for k in ('max_abs_position_m', 'max_abs_angle_rad')}
+        )
+
     qos = {'qos_reliability': cfg.run.qos_reliability}
     for params in (sim_params, filt, pred, ctrl):
         params.update(qos)
