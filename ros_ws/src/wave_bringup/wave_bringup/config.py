@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -242,13 +243,95 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: a config file larger than this is refused unread (a device or a wrong file, not a config)
+MAX_CONFIG_BYTES = 1 << 20
+#: integers longer than this are refused while parsing (no parameter needs more; Python itself
+#: refuses to parse more than 4300 digits)
+MAX_INT_DIGITS = 100
+
+# YAML 1.2 floats: PyYAML's YAML 1.1 resolver needs a '.' and a signed exponent, so it reads
+# '1e3', '1.5e3' and '-2E4' as strings.
+_FLOAT_12 = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$""",
+    re.X,
+)
+
+
+class ConfigLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` for configs: YAML 1.2 floats, no duplicate keys, bounded integers."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, int] = {}
+        for key_node, _value in node.value:
+            if key_node.tag == 'tag:yaml.org,2002:merge':
+                continue
+            key = self.construct_object(key_node, deep=True)
+            try:
+                first = seen.get(key)
+            except TypeError:  # an unhashable key: SafeLoader reports it
+                continue
+            if first is not None:
+                msg = f'duplicate key {key!r} (first on line {first})'
+                raise yaml.constructor.ConstructorError(None, None, msg, key_node.start_mark)
+            seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        text = str(self.construct_scalar(node))
+        digits = len(text.replace('_', '').lstrip('+-'))
+        if digits > MAX_INT_DIGITS:
+            msg = f'an integer of {digits} digits (at most {MAX_INT_DIGITS})'
+            raise yaml.constructor.ConstructorError(None, None, msg, node.start_mark)
+        return super().construct_yaml_int(node)
+
+
+ConfigLoader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT_12, list('-+0123456789.'))
+ConfigLoader.add_constructor('tag:yaml.org,2002:int', ConfigLoader.construct_yaml_int)
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """One line for a YAML error: what is wrong and where (line and column, 1-based).
+
+    ``'not valid YAML: ...'`` for a syntax error; a refused value (duplicate key, overlong
+    integer, unsafe tag) is named as it is.
+    """
+    lead = '' if isinstance(exc, yaml.constructor.ConstructorError) else 'not valid YAML: '
+    if isinstance(exc, yaml.MarkedYAMLError):
+        what = exc.problem or exc.context or type(exc).__name__
+        mark = exc.problem_mark or exc.context_mark
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        return f'{lead}{what}{where}'
+    return lead + (' '.join(str(exc).split()) or type(exc).__name__)
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text -> Python data with :class:`ConfigLoader` (raises ``yaml.YAMLError``)."""
+    return yaml.load(text, Loader=ConfigLoader)  # a SafeLoader subclass
+
+
 def _read_yaml(path: Path) -> dict[str, Any]:
     try:
-        data = yaml.safe_load(path.read_text()) or {}
+        with path.open('rb') as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise ExperimentError(f'config file not found: {path}') from None
+    except IsADirectoryError:
+        raise ExperimentError(f'{path}: is a directory, not a config file') from None
+    except OSError as exc:
+        raise ExperimentError(f'{path}: cannot read ({exc.strerror or exc})') from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        msg = f'{path}: larger than {MAX_CONFIG_BYTES >> 20} MiB; not a config file'
+        raise ExperimentError(msg)
+    try:
+        text = raw.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        msg = f'{path}: not a text file (invalid UTF-8 at byte {exc.start}); expected YAML'
+        raise ExperimentError(msg) from None
+    try:
+        data = parse_yaml(text) or {}
     except yaml.YAMLError as exc:
-        raise ExperimentError(f'{path}: not valid YAML: {exc}') from None
+        raise ExperimentError(f'{path}: {yaml_problem(exc)}') from None
     if not isinstance(data, dict):
         raise ExperimentError(f'{path}: the top level must be a mapping of sections')
     return data

@@ -69,33 +69,52 @@ def describe(cls: type, name: str) -> str:
     return _range_text(f.metadata)
 
 
+def _show(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, shortened to ``limit`` characters (a 4000-digit integer is not echoed)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**limit:
+        return (
+            f'an integer of {math.floor(math.log10(abs(value))) + 1} digits'  # str() may refuse it
+        )
+    text = repr(value)
+    return text if len(text) <= limit else f'{text[: limit - 3]}...'
+
+
 def _check_scalar(path: str, value: Any, kind: Any, meta: Mapping[str, Any]) -> Any:
     """Type-check and range-check one scalar; return it coerced (int -> float where needed)."""
     if kind is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f'{path}: expected true/false, got {value!r}')
+            raise ConfigError(f'{path}: expected true/false, got {_show(value)}')
         return value
     if kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(
-                f'{path}: expected an integer, got {value!r} ({type(value).__name__})'
+                f'{path}: expected an integer, got {_show(value)} ({type(value).__name__})'
             )
     elif kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f'{path}: expected a number, got {value!r} ({type(value).__name__})')
-        value = float(value)
+            raise ConfigError(
+                f'{path}: expected a number, got {_show(value)} ({type(value).__name__})'
+            )
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond the float range
+            raise ConfigError(
+                f'{path}: {_show(value)} is out of range; allowed {_range_text(meta)}'
+            ) from None
         if not math.isfinite(value):
             raise ConfigError(f'{path}: must be finite, got {value!r}; allowed {_range_text(meta)}')
     elif kind is str:
         if not isinstance(value, str):
-            raise ConfigError(f'{path}: expected a string, got {value!r} ({type(value).__name__})')
+            raise ConfigError(
+                f'{path}: expected a string, got {_show(value)} ({type(value).__name__})'
+            )
         choices = meta.get('choices')
         if choices and value not in choices:
-            raise ConfigError(f'{path}: {value!r} is not allowed; allowed {_range_text(meta)}')
+            raise ConfigError(f'{path}: {_show(value)} is not allowed; allowed {_range_text(meta)}')
         return value
     lo, hi = meta.get('lo'), meta.get('hi')
     if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise ConfigError(f'{path}: {value!r} is out of range; allowed {_range_text(meta)}')
+        raise ConfigError(f'{path}: {_show(value)} is out of range; allowed {_range_text(meta)}')
     return value
 
 
@@ -124,7 +143,7 @@ def validate(obj: Any, path: str = '') -> None:
         kind = hints[f.name]
         if _is_tuple(kind):
             if not isinstance(value, (tuple, list)):
-                raise ConfigError(f'{where}: expected a list, got {value!r}')
+                raise ConfigError(f'{where}: expected a list, got {_show(value)}')
             for i, v in enumerate(value):
                 _check_scalar(f'{where}[{i}]', v, _elem_type(kind), f.metadata)
         else:
@@ -139,7 +158,7 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, path: str = '') -
     """
     data = dict(data or {})
     if not isinstance(data, dict):
-        raise ConfigError(f'{path or "config"}: expected a mapping, got {data!r}')
+        raise ConfigError(f'{path or "config"}: expected a mapping, got {_show(data)}')
     hints = _hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
@@ -154,13 +173,13 @@ def from_mapping(cls: type[T], data: Mapping[str, Any] | None, path: str = '') -
         where = f'{path}.{name}' if path else name
         if f.metadata.get('section'):
             if value is not None and not isinstance(value, Mapping):
-                raise ConfigError(f'{where}: expected a mapping (section), got {value!r}')
+                raise ConfigError(f'{where}: expected a mapping (section), got {_show(value)}')
             kwargs[name] = from_mapping(hints[name], value, where)
             continue
         kind = hints[name]
         if _is_tuple(kind):
             if not isinstance(value, (list, tuple)):
-                raise ConfigError(f'{where}: expected a list, got {value!r}')
+                raise ConfigError(f'{where}: expected a list, got {_show(value)}')
             kwargs[name] = tuple(
                 _check_scalar(f'{where}[{i}]', v, _elem_type(kind), f.metadata)
                 for i, v in enumerate(value)
