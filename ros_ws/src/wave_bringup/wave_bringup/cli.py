@@ -15,9 +15,11 @@ Sub-commands::
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import shlex
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -40,25 +42,54 @@ def _ros_defaults() -> None:
     os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
+def _shown(text: str, limit: int = 60) -> str:
+    """``text`` for a message, cut to ``limit`` characters (a 100 000-digit value is not echoed)."""
+    return text if len(text) <= limit else f'{text[: limit - 3]}... ({len(text)} characters)'
+
+
 def _parse_set(items: list[str]) -> dict[str, Any]:
-    """``section.key=value`` items → nested mapping (values parsed as YAML scalars)."""
+    """``section.key=value`` items → nested mapping (values parsed as YAML, as in a config file).
+
+    Raises:
+        ConfigError: an item without ``=``, a value that is not valid YAML (or an integer of more
+            than ``MAX_INT_DIGITS`` digits), or two items that set a key and a key below it.
+    """
+    from wave_bringup.config import parse_yaml, yaml_problem
+    from wavecomp_common.config import ConfigError
+
     out: dict[str, Any] = {}
     for item in items:
         if '=' not in item:
-            raise SystemExit(f'--set expects section.key=value, got {item!r}')
+            raise ConfigError(f'--set expects section.key=value, got {_shown(item)!r}')
         key, value = item.split('=', 1)
-        node = out
         parts = key.strip().split('.')
-        for p in parts[:-1]:
+        try:
+            parsed = parse_yaml(value)
+        except yaml.YAMLError as exc:
+            msg = f'--set {_shown(item)!r}: {yaml_problem(exc)}'
+            raise ConfigError(msg) from None
+        node = out
+        for i, p in enumerate(parts[:-1]):
             node = node.setdefault(p, {})
-        node[parts[-1]] = yaml.safe_load(value)
+            if not isinstance(node, dict):
+                done = '.'.join(parts[: i + 1])
+                msg = f'--set {_shown(item)!r}: {done} was given a value by an earlier --set'
+                raise ConfigError(msg)
+        if isinstance(node.get(parts[-1]), dict):
+            msg = f'--set {_shown(item)!r}: {key.strip()} has keys set by an earlier --set'
+            raise ConfigError(msg)
+        node[parts[-1]] = parsed
     return out
 
 
 def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
     """Nested config overrides from the ``run`` flags."""
+    from wavecomp_common.config import ConfigError
+
     o = _parse_set(args.set or [])
     run = o.setdefault('run', {})
+    if not isinstance(run, dict):
+        raise ConfigError(f'run: expected a mapping (section), got {_shown(repr(run))}')
     for flag, key in (
         ('predictor', 'predictor'),
         ('duration', 'duration_s'),
@@ -70,7 +101,10 @@ def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
         if v is not None:
             run[key] = v
     if args.sea_state is not None:
-        o.setdefault('sea', {})['preset'] = _sea_preset(args.sea_state)
+        sea = o.setdefault('sea', {})
+        if not isinstance(sea, dict):
+            raise ConfigError(f'sea: expected a mapping (section), got {_shown(repr(sea))}')
+        sea['preset'] = _sea_preset(args.sea_state)
     if args.no_record:
         run['record'] = False
     if args.no_report:
@@ -110,17 +144,61 @@ def cmd_run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-        prefix[role.strip()] = shlex.split(command)
+        try:
+            prefix[role.strip()] = shlex.split(command)
+        except ValueError as exc:  # an unterminated quote or a trailing backslash
+            print(
+                f'wavecomp: --launch-prefix {item!r}: {str(exc).lower()} (shell quoting); '
+                f'expected ROLE=COMMAND, e.g. wave_sim="ip netns exec host_a"',
+                file=sys.stderr,
+            )
+            return 2
+    out = Path(args.out)
+    created = [d for d in (out, *out.parents) if not d.exists()]
+    if (why := _unwritable(out)) is not None:
+        _remove_empty(created)
+        print(f'wavecomp: --out {str(out)!r}: cannot write a run there: {why}', file=sys.stderr)
+        return 2
     from wave_bringup.orchestrator import OrchestratorError
 
     try:
         result = run_experiment(
-            cfg, Path(args.out), run_id=args.run_id, progress=not args.quiet, launch_prefix=prefix
+            cfg, out, run_id=args.run_id, progress=not args.quiet, launch_prefix=prefix
         )
     except OrchestratorError as exc:  # refused before anything started (a bad launch prefix)
+        _remove_empty(created)
         print(f'wavecomp: {exc}', file=sys.stderr)
         return 2
     return int(result.get('exit_code', 1))
+
+
+def _unwritable(out: Path) -> str | None:
+    """Why no run can be written under ``out`` (None if it can): it, or a parent, is not a
+    directory, or creating it or a file in it fails (read-only, permissions, /proc, ...).
+
+    Creates ``out`` (as the run would) and a temporary file in it, which is removed.
+    """
+    for d in (out, *out.parents):
+        if d.exists() and not d.is_dir():
+            return f'{str(d)!r} is not a directory' if d != out else 'not a directory'
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix='.wavecomp-write-probe-', dir=out)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        name = errno.errorcode.get(exc.errno) if exc.errno else None
+        return f'{exc.strerror or exc}' + (f' ({name})' if name else '')
+    return None
+
+
+def _remove_empty(created: list[Path]) -> None:
+    """Remove the directories the ``--out`` check made (deepest first) while they are empty."""
+    for d in created:
+        try:
+            d.rmdir()
+        except OSError:
+            break
 
 
 def cmd_config(args: argparse.Namespace) -> int:
