@@ -14,8 +14,8 @@ from wave_bringup.bag.samples import CONTRACT_TOPICS, cdr, contract_samples
 from wave_bringup.bag.writer import BagWriter
 
 
-def small_bag(directory: Path, ticks: int = 5) -> Path:
-    with BagWriter(directory, custom_data={'predictor': 'ar'}) as w:
+def small_bag(directory: Path, ticks: int = 5, chunk_size: int = 256 * 1024) -> Path:
+    with BagWriter(directory, custom_data={'predictor': 'ar'}, chunk_size=chunk_size) as w:
         for topic, type_name in CONTRACT_TOPICS.items():
             w.add_topic(topic, type_name)
         for i, s in enumerate(contract_samples(ticks)):
@@ -37,19 +37,20 @@ def test_bag_info_prints_like_ros2_bag_info(
 
 
 def test_bag_recover_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    bag = small_bag(tmp_path / 'run', ticks=50)
+    bag = small_bag(tmp_path / 'run', ticks=50, chunk_size=4096)  # the first half has chunks
     data = (bag / 'run_0.mcap').read_bytes()
     killed = tmp_path / 'killed'
     killed.mkdir()
     (killed / 'killed_0.mcap').write_bytes(data[: len(data) // 2])
-    assert bag_main(['info', str(killed)]) == 1
+    assert bag_main(['info', str(killed)]) == 2
     assert 'recover' in capsys.readouterr().err
     assert bag_main(['recover', str(killed)]) == 0
     out = capsys.readouterr().out
     assert out.startswith('recovered ') and 'truncated' in out and 'Messages:' in out
+    assert not out.startswith('recovered 0 ')
     assert bag_main(['recover', str(killed)]) == 0
     assert 'nothing to recover' in capsys.readouterr().out
-    assert bag_main(['info', str(tmp_path / 'nothing')]) == 1
+    assert bag_main(['info', str(tmp_path / 'nothing')]) == 2
     with pytest.raises(SystemExit):
         bag_main(['explode', str(bag)])
 
@@ -73,10 +74,10 @@ def test_replay_cli(tmp_path: Path, ros_domain_id: int, capsys: pytest.CaptureFi
     assert replay_main(argv) == 0
     out = capsys.readouterr().out
     assert out.startswith('replayed 5 messages on 1 topics') and '5 /clock' in out
-    assert replay_main([str(bag), '--rate', '0', '--domain-id', str(ros_domain_id)]) == 1
+    assert replay_main([str(bag), '--rate', '0', '--domain-id', str(ros_domain_id)]) == 2
     assert 'rate' in capsys.readouterr().err
-    assert replay_main([str(bag), '--topics', '/nope', '--domain-id', str(ros_domain_id)]) == 1
-    assert replay_main([str(tmp_path / 'missing'), '--domain-id', str(ros_domain_id)]) == 1
+    assert replay_main([str(bag), '--topics', '/nope', '--domain-id', str(ros_domain_id)]) == 2
+    assert replay_main([str(tmp_path / 'missing'), '--domain-id', str(ros_domain_id)]) == 2
     with pytest.raises(SystemExit):
         replay_main([str(bag), '--domain-id', '999'])
 

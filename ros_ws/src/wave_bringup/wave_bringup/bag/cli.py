@@ -13,7 +13,10 @@ from .reader import bag_info, format_info, recover_bag
 def bag_main(argv: Sequence[str] | None = None) -> int:
     """``wavecomp bag info BAG`` / ``wavecomp bag recover BAG [-o DIR] [--no-keep] [--force]``.
 
-    Returns the exit code: 0 ok, 1 bag error (message on stderr), 2 usage (argparse).
+    Returns the exit code: 0 ok; 2 refused, with one line on stderr naming the bag: no bag there,
+    a damaged storage file (``info`` checks the file, not only metadata.yaml), a bag a recorder
+    still writes (``recover``), nothing to recover in it (``recover``: left as it is), or a
+    usage error (argparse).
     """
     parser = argparse.ArgumentParser(prog='wavecomp bag', description='Inspect and repair bags.')
     sub = parser.add_subparsers(dest='command', required=True)
@@ -21,6 +24,11 @@ def bag_main(argv: Sequence[str] | None = None) -> int:
         'info', help='print files, duration, topics, types, counts (like ros2 bag info)'
     )
     p_info.add_argument('bag', help='bag directory or .mcap file')
+    p_info.add_argument(
+        '--verify',
+        action='store_true',
+        help='also read every record and check its CRC (slower; default: the summary and counts)',
+    )
     p_rec = sub.add_parser('recover', help='rebuild a bag whose recorder was killed (SIGKILL)')
     p_rec.add_argument('bag', help='bag directory or .mcap file')
     p_rec.add_argument(
@@ -35,7 +43,7 @@ def bag_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         if args.command == 'info':
-            print(format_info(bag_info(args.bag)))
+            print(format_info(bag_info(args.bag, full_check=args.verify)))
             return 0
         result = recover_bag(
             args.bag, args.output, keep_original=not args.no_keep, force=args.force
@@ -54,8 +62,8 @@ def bag_main(argv: Sequence[str] | None = None) -> int:
         print(format_info(bag_info(result.path)))
         return 0
     except BagError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
+        print(f'wavecomp bag {args.command}: error: {exc}', file=sys.stderr)
+        return 2
 
 
 if __name__ == '__main__':

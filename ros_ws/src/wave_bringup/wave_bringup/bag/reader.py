@@ -1,7 +1,10 @@
 """Reading bags: ``bag info``, messages in log-time order, and recovery after a crash.
 
 :func:`bag_info` reads ``metadata.yaml`` (what ``ros2 bag info`` shows) or, for a bare MCAP file
-or a directory without one, the MCAP summary. :func:`read_messages` yields the serialized
+or a directory without one, the MCAP summary; either way it checks the storage files it describes
+(:func:`verify_storage`: the summary's message count, or a streaming pass with CRC checks when
+there is no summary), so a truncated or garbage file is reported as damaged instead of described
+by a stale metadata.yaml. :func:`read_messages` yields the serialized
 messages in log-time order. :func:`recover` turns an MCAP whose writer was killed (no summary,
 no footer, maybe a partial last chunk) into a valid bag again: every record up to the first
 incomplete or corrupt one (chunk CRCs are checked) is rewritten, and metadata.yaml regenerated.
@@ -19,12 +22,13 @@ from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import yaml
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from .errors import BagError
+from .lock import RecordingLock, is_being_recorded
 from .qos import parse_qos
 from .records import NO_START_NS, BagInfo, BagMessage, FileInfo, TopicInfo
 from .writer import CUSTOM_DATA_RECORD, BagWriter
@@ -39,6 +43,7 @@ __all__ = [
     'recover',
     'recover_bag',
     'storage_files',
+    'verify_storage',
 ]
 
 _MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
@@ -91,6 +96,67 @@ def storage_files(path: str | os.PathLike[str]) -> list[Path]:
         msg = f'{directory}: no metadata.yaml and no .mcap file'
         raise BagError(msg)
     return files
+
+
+def _damage(path: Path, exc: BaseException) -> str:
+    """Why an MCAP file cannot be read, in words (one line)."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        size = -1
+    if size == 0:
+        return 'empty file (0 bytes)'
+    if isinstance(exc, InvalidMagic):
+        return 'not an MCAP file (no MCAP magic at its start)'
+    if isinstance(exc, EndOfFile):
+        return f'truncated: the file ({size} B) ends inside a record'
+    text = ' '.join(str(exc).split())
+    return f'{type(exc).__name__}: {text}' if text else type(exc).__name__
+
+
+def _stream_count(f: Any) -> tuple[int, bool]:
+    """(messages, footer reached) of a streaming pass over an MCAP file with CRC checks."""
+    n, complete = 0, False
+    for rec in StreamReader(f, validate_crcs=True).records:
+        if isinstance(rec, Message):
+            n += 1
+        elif isinstance(rec, Footer):
+            complete = True
+    return n, complete
+
+
+def verify_storage(path: Path, *, full: bool = False) -> tuple[int, bool]:
+    """Check one MCAP storage file: (its message count, whether it has a summary).
+
+    The count comes from the summary's Statistics record (written when the bag was closed); a
+    file without one, or any file with ``full`` (slower: ~2 s for a 120 s run's bag), is streamed
+    through with CRC checks to its footer (and with ``full``, compared with the summary).
+
+    Raises:
+        BagError: the file is missing, empty, not an MCAP file, truncated (no footer: its writer
+            died or it was cut) or corrupt (a CRC mismatch), naming the file and the damage.
+    """
+    try:
+        with path.open('rb') as f:
+            try:
+                summary = SeekingReader(f, validate_crcs=True).get_summary()
+            except Exception:  # noqa: BLE001 - the streaming pass below names the damage
+                summary = None
+            counted = summary.statistics.message_count if summary and summary.statistics else None
+            if counted is not None and not full:
+                return counted, True
+            f.seek(0)
+            try:
+                n, complete = _stream_count(f)
+            except Exception as exc:  # noqa: BLE001 - any decoding failure is damage
+                raise BagError(f'{path}: damaged: {_damage(path, exc)}') from None
+    except OSError as exc:
+        raise BagError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    if not complete:
+        raise BagError(f'{path}: damaged: truncated (no footer)')
+    if counted is not None and n != counted:
+        raise BagError(f'{path}: damaged: holds {n} messages, its summary says {counted}')
+    return n, counted is not None
 
 
 def _info_from_metadata(directory: Path, meta: dict[str, Any]) -> BagInfo:
@@ -150,17 +216,19 @@ def _info_from_mcap(directory: Path, files: Sequence[Path]) -> BagInfo:
     distro = ''
     for path in files:
         with path.open('rb') as f:
-            reader = SeekingReader(f)
             try:
+                reader = SeekingReader(f)
                 summary = reader.get_summary()
-            except (McapError, ValueError, OSError) as exc:
-                summary, why = None, repr(exc)
-            else:
-                why = 'no summary section'
+            except Exception:  # noqa: BLE001 - verify_storage below names the damage
+                summary = None
             if summary is None or summary.statistics is None:
+                if is_being_recorded(directory):
+                    msg = f'{path}: a recorder is still writing this bag (no summary yet)'
+                    raise BagError(msg)
+                verify_storage(path)  # raises, naming the damage (or a file without summary)
                 msg = (
-                    f'{path} was not closed ({why}); recover it with '
-                    f'`wavecomp bag recover {directory}`'
+                    f'{path}: damaged: no summary (was the recorder killed?); '
+                    f'recover it with `wavecomp bag recover {directory}`'
                 )
                 raise BagError(msg)
             stats = summary.statistics
@@ -212,20 +280,48 @@ def _info_from_mcap(directory: Path, files: Sequence[Path]) -> BagInfo:
     )
 
 
-def bag_info(path: str | os.PathLike[str]) -> BagInfo:
+def bag_info(path: str | os.PathLike[str], *, full_check: bool = False) -> BagInfo:
     """Metadata of a bag directory (from metadata.yaml) or of a bare .mcap (from its summary).
 
     Raises:
-        BagError: no bag there, or an unclosed MCAP (use :func:`recover`).
+        BagError: no bag there, an unclosed MCAP (use :func:`recover`), a damaged storage file,
+            or one whose message count is not what metadata.yaml lists.
+
+    ``full_check`` streams through every storage file with CRC checks (:func:`verify_storage`).
     """
     p = Path(path)
     if p.is_file():
-        return _info_from_mcap(p.parent, [p])
+        info = _info_from_mcap(p.parent, [p])
+        if full_check:
+            verify_storage(p, full=True)
+        return info
     directory = _bag_dir(p)
     meta = _load_metadata(directory)
     if meta is None:
-        return _info_from_mcap(directory, storage_files(directory))
-    return _info_from_metadata(directory, meta)
+        info = _info_from_mcap(directory, storage_files(directory))
+        for f in storage_files(directory) if full_check else ():
+            verify_storage(f, full=True)
+        return info
+    info = _info_from_metadata(directory, meta)
+    listed = {f.path: f.message_count for f in info.files}
+    for path in storage_files(directory):
+        try:
+            count, _summary = verify_storage(path, full=full_check)
+        except BagError as exc:
+            msg = (
+                f'{exc} (metadata.yaml lists {listed.get(path.name, info.message_count)} '
+                f'messages; `wavecomp bag recover {directory}` keeps the intact part)'
+            )
+            raise BagError(msg) from None
+        want = listed.get(path.name, info.message_count if len(listed) <= 1 else None)
+        if want is not None and count != want:
+            msg = (
+                f'{path}: holds {count} messages but {directory}/metadata.yaml lists {want}: '
+                f'the bag is damaged or was rewritten (`wavecomp bag recover --force {directory}` '
+                'rebuilds metadata.yaml from the file)'
+            )
+            raise BagError(msg)
+    return info
 
 
 def _size_text(n: int) -> str:
@@ -394,7 +490,7 @@ def _scan(
                 elif isinstance(rec, Footer):
                     complete = True
         except Exception as exc:  # noqa: BLE001 - any decoding failure ends the intact prefix
-            error = f'{type(exc).__name__}: {exc}' if str(exc) else type(exc).__name__
+            error = _damage(path, exc)
     return schemas, channels, messages, custom, complete, error
 
 
@@ -416,9 +512,32 @@ def recover_bag(
         output: write the recovered bag to this new directory (default: in place; the damaged
             file is kept as ``<file>.truncated`` unless ``keep_original`` is False).
         force: rewrite even a bag that is complete and has its metadata.yaml.
+
+    Raises:
+        BagError: no bag there; a recorder still writes it (it holds the recording lock, see
+            :mod:`wave_bringup.bag.lock`); or nothing to recover (no intact message in a
+            damaged file: the bag is left as it is).
     """
     p = Path(path)
     directory = p.parent if p.is_file() else _bag_dir(p)
+    lock = RecordingLock(directory, create=False).acquire()  # refuses while a recorder writes
+    try:
+        result = _recover_locked(p, directory, output, keep_original=keep_original, force=force)
+        if output is None and lock.held:
+            lock.release()  # the stale lock file of a killed recorder goes with the damage
+        return result
+    finally:
+        lock.release(remove=False)
+
+
+def _recover_locked(
+    p: Path,
+    directory: Path,
+    output: str | os.PathLike[str] | None,
+    *,
+    keep_original: bool,
+    force: bool,
+) -> Recovery:
     if p.is_file():
         source = p
     else:
@@ -430,6 +549,12 @@ def recover_bag(
     schemas, channels, messages, custom, complete, error = _scan(source)
     if complete and (directory / 'metadata.yaml').is_file() and not force and output is None:
         return Recovery(directory, len(messages), False, '', None)
+    if not complete and not messages:
+        msg = (
+            f'{source}: nothing to recover: no intact message ({error or "no footer"}); '
+            'the bag is left as it is'
+        )
+        raise BagError(msg)
     if not complete:
         custom['recovered'] = 'true'
     stem = source.stem[:-2] if source.stem.endswith('_0') else source.stem

@@ -273,7 +273,10 @@ def _play(
 
 def replay_main(argv: Sequence[str] | None = None) -> int:
     """``wavecomp replay BAG [--topics …] [--rate X] [--loop] [--clock] [--start S] [--remap a:=b]
-    [--domain-id N] [--wait-for-subscribers S] [--delay S] [--quiet]``; exit code 0/1/2."""
+    [--domain-id N] [--wait-for-subscribers S] [--delay S] [--quiet]``.
+
+    Exit code 0 ok; 2 refused (one line on stderr naming the bag and the reason: no bag there, an
+    empty, garbage or damaged file, bad arguments), checked before ROS is started."""
     parser = argparse.ArgumentParser(
         prog='wavecomp replay', description='Publish a recorded bag (like ros2 bag play).'
     )
@@ -311,6 +314,11 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         parser.error(f'--domain-id must be in [0, 232], got {args.domain_id}')
+    try:
+        bag_info(args.bag)  # a missing, empty, garbage or damaged bag: refused before ROS starts
+    except BagError as exc:
+        print(f'wavecomp replay: error: {exc}', file=sys.stderr)
+        return 2
 
     import signal
 
@@ -351,8 +359,10 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
             stop=stop,
         )
     except BagError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
+        if not args.quiet:
+            print(file=sys.stderr)  # end the progress line
+        print(f'wavecomp replay: error: {exc}', file=sys.stderr)
+        return 2
     finally:
         for s, h in old.items():
             signal.signal(s, h)
