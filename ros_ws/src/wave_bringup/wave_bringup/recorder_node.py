@@ -23,6 +23,13 @@ Parameters: ``output_dir``, ``bag_name`` (file stem, default the directory name)
 ``max_cache`` (subscription depth), ``chunk_size_bytes``, ``flush_period_s``,
 ``diagnostics_period_s``.
 
+While it writes, the recorder holds an exclusive ``flock`` on ``<output_dir>/.recording.lock``
+(:mod:`wave_bringup.bag.lock`; released and removed on close, released by the kernel if the
+process dies), so ``wavecomp bag recover`` refuses to touch a bag that is still being written.
+A write that fails (a full disk: ENOSPC, or any other OSError) stops the recording: the error is
+logged with its cause ("no space left on device (ENOSPC)"), the node shuts down, the bag is closed
+as far as the disk allows, and the process exits with :data:`EXIT_WRITE_FAILED`.
+
 The recorder does not record its own /diagnostics status (rosbag2's recorder publishes none): it
 is published on the wall clock, and would make the bag of a lockstep run depend on wall time.
 
@@ -39,7 +46,9 @@ subscription may match a few ms later and drop what comes before.)
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import signal
 import sys
 from dataclasses import dataclass
@@ -52,6 +61,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 
 from wave_bringup.bag.errors import BagError
+from wave_bringup.bag.lock import RecordingLock
 from wave_bringup.bag.msgdefs import message_class
 from wave_bringup.bag.msgdefs import type_hash as installed_type_hash
 from wave_bringup.bag.qos import adapt_request, qos_to_dict
@@ -60,6 +70,26 @@ from wavecomp_common.config import ConfigError, param, validate
 from wavecomp_common.diagnostics import DiagnosticsPublisher
 from wavecomp_common.node_main import run_node
 from wavecomp_common.ros_params import declare_config
+
+#: exit code of a recorder whose bag could not be written (sysexits EX_IOERR), e.g. a full disk
+EXIT_WRITE_FAILED = 74
+
+
+class RecorderWriteError(BagError):
+    """The bag cannot be written (the disk is full, read-only, ...); names the cause."""
+
+
+def write_failure_text(exc: OSError, path: str | os.PathLike[str]) -> str:
+    """One line naming a failed bag write and its cause, e.g. '... no space left on device
+    (ENOSPC) ...', and what to do about the incomplete bag."""
+    name = errno.errorcode.get(exc.errno) if exc.errno else None
+    reason = (exc.strerror or str(exc) or type(exc).__name__).lower()
+    cause = f'{reason} ({name})' if name else reason
+    bag = Path(path)
+    return (
+        f'cannot write the bag {bag}: {cause}; recording stopped, the bag is incomplete '
+        f'(make room, then `wavecomp bag recover {bag.parent}`)'
+    )
 
 
 @dataclass(frozen=True)
@@ -119,7 +149,9 @@ class RecorderNode(Node):
         self.exclude_topics = self._string_list('exclude_topics', 'never record these topics')
         custom = custom_data_from_json(self.cfg.custom_data_json)
         out = Path(self.cfg.output_dir)
+        self._lock = RecordingLock(out)
         try:
+            self._lock.acquire()  # held until close(): `bag recover` refuses meanwhile
             self.writer = BagWriter(
                 out,
                 self.cfg.bag_name or None,
@@ -128,7 +160,14 @@ class RecorderNode(Node):
                 custom_data=custom,
             )
         except BagError as exc:
+            self._lock.release()
             raise ConfigError(f'output_dir: {exc}') from None
+        except OSError as exc:  # the header could not be written (a full disk)
+            self._lock.release()
+            name = self.cfg.bag_name or out.name
+            raise RecorderWriteError(write_failure_text(exc, out / f'{name}_0.mcap')) from None
+        #: set (one line naming the cause) when a write failed and the recording stopped
+        self.write_failure: str | None = None
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         self._last_log: dict[str, int] = {}
@@ -144,7 +183,7 @@ class RecorderNode(Node):
             self.cfg.discovery_period_s, self.discover, clock=wall
         )
         self._flush_timer = self.create_timer(
-            max(0.05, min(self.cfg.flush_period_s, 1.0) / 2), self.writer.flush_if_due, clock=wall
+            max(0.05, min(self.cfg.flush_period_s, 1.0) / 2), self._flush_if_due, clock=wall
         )
         self._diag_timer = self.create_timer(
             self.cfg.diagnostics_period_s, self.publish_diagnostics, clock=wall
@@ -229,7 +268,9 @@ class RecorderNode(Node):
     # -- recording -----------------------------------------------------------------------------
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
-        if self._closed or (topic == '/diagnostics' and self._is_own_status(data)):
+        if self._closed or self.write_failure is not None:
+            return
+        if topic == '/diagnostics' and self._is_own_status(data):
             return
         now = self.get_clock().now().nanoseconds
         log_time = max(now, self._last_log[topic])
@@ -242,6 +283,29 @@ class RecorderNode(Node):
             self.write_errors += 1
             if self.write_errors == 1 or self.write_errors % 100 == 0:
                 self.get_logger().error(f'write failed ({self.write_errors}x): {exc}')
+        except OSError as exc:  # the disk refused the bytes: ENOSPC, EIO, EROFS, ...
+            self.write_errors += 1
+            self.fail_write(exc)
+
+    def _flush_if_due(self) -> None:
+        if self._closed or self.write_failure is not None:
+            return
+        try:
+            self.writer.flush_if_due()
+        except OSError as exc:
+            self.fail_write(exc)
+
+    def fail_write(self, exc: OSError) -> None:
+        """A bag write failed: log its cause, stop recording and shut the node down.
+
+        The process then exits with :data:`EXIT_WRITE_FAILED` (see :func:`main`); :meth:`close`
+        closes the bag as far as the disk allows.
+        """
+        if self.write_failure is not None:
+            return
+        self.write_failure = write_failure_text(exc, self.writer.path)
+        self.get_logger().fatal(self.write_failure)
+        self.context.try_shutdown()
 
     def _is_own_status(self, data: bytes) -> bool:
         """True for the recorder's own /diagnostics status (not recorded: see module docstring)."""
@@ -293,14 +357,23 @@ class RecorderNode(Node):
         if self._closed:
             return self.writer.directory
         self._closed = True
-        path = self.writer.close()
-        text = (
-            f'bag closed: {self.writer.path} ({self.writer.message_count} messages, '
-            f'{len(self._subs)} topics)'
-        )
+        path = self.writer.directory
+        try:
+            self.writer.close()
+        except OSError as exc:
+            if self.write_failure is None:
+                self.write_failure = write_failure_text(exc, self.writer.path)
+            text = f'bag not closed: {self.write_failure}'
+        else:
+            text = (
+                f'bag closed: {self.writer.path} ({self.writer.message_count} messages, '
+                f'{len(self._subs)} topics)'
+            )
+        finally:
+            self._lock.release()
         if self.context.ok():
             self.get_logger().info(text)
-        else:  # after SIGINT/SIGTERM the context (and /rosout) is gone
+        else:  # after SIGINT/SIGTERM (or a failed write) the context (and /rosout) is gone
             print(f'[recorder] {text}', file=sys.stderr, flush=True)
         return path
 
@@ -313,14 +386,28 @@ def main(args: list[str] | None = None) -> int:
     # then calls Python's handler, whose KeyboardInterrupt could land in the middle of a write:
     # let Python's part do nothing.
     signal.signal(signal.SIGINT, lambda *_: None)
+    nodes: list[RecorderNode] = []
+
+    def factory() -> RecorderNode:
+        nodes.append(RecorderNode())
+        return nodes[-1]
+
     try:
-        return run_node(RecorderNode, args)
+        code = run_node(factory, args)
+    except RecorderWriteError as exc:  # at start: not even the file header could be written
+        print(f'[recorder] {exc}', file=sys.stderr, flush=True)
+        return EXIT_WRITE_FAILED
     except RCLError as exc:
         # rclpy race: the signal handler shut the context down between the executor's checks,
         # so spin fails to build its wait set. run_node has closed the bag in its finally.
-        if 'context is not valid' in str(exc):
-            return 0
-        raise
+        if 'context is not valid' not in str(exc):
+            raise
+        code = 0
+    failure = nodes[0].write_failure if nodes else None
+    if failure is not None:  # the last line of the log names the cause
+        print(f'[recorder] {failure}', file=sys.stderr, flush=True)
+        return EXIT_WRITE_FAILED
+    return code
 
 
 if __name__ == '__main__':
