@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,24 @@ def _floats(text: str) -> list[float]:
         ) from None
 
 
+_FLOAT = re.compile(r'[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?')
+
+
+def _value(item: str, text: str) -> Any:
+    """A ``--set`` value as YAML, with YAML 1.2 floats ('1e3' is 1000.0, not a string)."""
+    if _FLOAT.fullmatch(text.strip()) and not text.strip().lstrip('+-').isdigit():
+        return float(text.strip().replace('_', ''))
+    shown = item if len(item) <= 60 else f'{item[:57]}... ({len(item)} characters)'
+    digits = len(text.strip().lstrip('+-').replace('_', ''))
+    if text.strip().lstrip('+-').replace('_', '').isdigit() and digits > 100:
+        raise EvalError(f'--set {shown!r}: an integer of {digits} digits (at most 100)')
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        why = getattr(exc, 'problem', None) or type(exc).__name__
+        raise EvalError(f'--set {shown!r}: not valid YAML: {why}') from None
+
+
 def _overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for item in items:
@@ -56,7 +75,7 @@ def _overrides(items: list[str]) -> dict[str, dict[str, Any]]:
         name, dot, field = key.partition('.')
         if not sep or not dot or not field:
             raise EvalError(f'--set expects PREDICTOR.FIELD=VALUE, got {item!r}')
-        out.setdefault(name, {})[field] = yaml.safe_load(value)
+        out.setdefault(name, {})[field] = _value(item, value)
     return out
 
 

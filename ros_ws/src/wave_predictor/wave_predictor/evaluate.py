@@ -41,6 +41,19 @@ from wave_predictor.registry import make_predictor
 DEFAULT_HORIZONS_S = (0.25, 0.5, 1.0, 2.0, 3.0, 5.0)
 HRP_NAMES = ('heave', 'roll', 'pitch')
 
+# Input limits, checked before anything is allocated. The predictors size their windows in
+# samples (window_s / dt): a 1e-12 s step asked ar for a 684 TiB ring buffer.
+#: allowed nominal (median) time step of a record [s]: 1 kHz to one sample per 10 min
+DT_RANGE_S = (1e-3, 600.0)
+#: at most this many samples in a generated (synthetic or resampled) record
+MAX_SAMPLES = 20_000_000
+#: horizons allowed [s]: (0, MAX_HORIZON_S]
+MAX_HORIZON_S = 3600.0
+#: largest |value| allowed in a CSV data column (larger ones overflow the predictors' maths:
+#: squares of 1e155 are inf) and in its t_s column [s]
+MAX_ABS_VALUE = 1e6
+MAX_ABS_TIME_S = 1e12
+
 
 class EvalError(ValueError):
     """A record cannot be read or an evaluation request is invalid."""
@@ -82,6 +95,34 @@ class Record:
         raise EvalError(msg)
 
 
+def check_time_step(dt: float, what: str) -> None:
+    """Refuse a nominal time step outside :data:`DT_RANGE_S` (``what`` names the field)."""
+    lo, hi = DT_RANGE_S
+    if not lo <= dt <= hi:
+        msg = f'{what}: {dt:.6g} s is out of range; allowed [{lo:g}, {hi:g}] s'
+        raise EvalError(msg)
+
+
+def _check_samples(n: float, what: str) -> None:
+    if not n <= MAX_SAMPLES:
+        msg = f'{what}: {n:.6g} samples is too many; allowed at most {MAX_SAMPLES}'
+        raise EvalError(msg)
+
+
+def _line_of_row(path: Path, row: int) -> int:
+    """1-based file line of data row ``row`` of a CSV read by ``np.loadtxt(skiprows=1)`` (which
+    skips blank and ``#`` comment lines)."""
+    with path.open(newline='') as fh:
+        next(fh, None)
+        k = -1
+        for lineno, line in enumerate(fh, start=2):
+            if line.split('#', 1)[0].strip():
+                k += 1
+                if k == row:
+                    return lineno
+    return row + 2
+
+
 def _check_times(t: np.ndarray, what: str) -> None:
     if t.size < 4:
         msg = f'{what}: need at least 4 samples, got {t.size}'
@@ -107,12 +148,20 @@ def load_csv(path: str | Path) -> Record:
         raise EvalError(msg)
     ti = header.index('t_s')
     cols = [i for i in range(len(header)) if i != ti]
+    for j, name in enumerate(header):
+        limit = MAX_ABS_TIME_S if j == ti else MAX_ABS_VALUE
+        bad = ~(np.abs(data[:, j]) <= limit)  # also nan
+        if bad.any():
+            i = int(np.argmax(bad))
+            msg = (
+                f'{path} line {_line_of_row(path, i)}, column {name}: {float(data[i, j])!r} is out of '
+                f'range; allowed |value| <= {limit:g}'
+            )
+            raise EvalError(msg)
     t = data[:, ti]
     y = data[:, cols]
     _check_times(t, str(path))
-    if not np.all(np.isfinite(y)):
-        msg = f'{path}: non-finite values in the data columns'
-        raise EvalError(msg)
+    check_time_step(float(np.median(np.diff(t))), f'{path}: time step (median t_s step)')
     names = tuple(header[i] for i in cols)
     return Record(t, y, names, t, y, f'csv:{path}')
 
@@ -208,6 +257,14 @@ def synthetic_record(
     ship = (
         ShipConfig() if ship_mode == 'vessel' else dataclasses.replace(ShipConfig(), mode=ship_mode)
     )
+    if not rate_hz > 0.0:
+        raise EvalError(f'rate_hz: {rate_hz:g} Hz is out of range; must be > 0')
+    check_time_step(1.0 / rate_hz, f'rate_hz {rate_hz:g} Hz: time step')
+    if not 0.0 < duration_s < np.inf:
+        raise EvalError(f'duration_s: {duration_s:g} s is out of range; must be > 0 and finite')
+    _check_samples(
+        duration_s * rate_hz, f'duration_s x rate_hz ({duration_s:g} s x {rate_hz:g} Hz)'
+    )
     model = DeckMotionModel(SeaConfig(preset=preset), ship, int(seed))
     n = int(round(duration_s * rate_hz))
     t = np.arange(n) / rate_hz
@@ -229,6 +286,11 @@ def synthetic_record(
 
 def resample(record: Record, rate_hz: float) -> Record:
     """Input linearly resampled to a uniform ``rate_hz`` (truth unchanged)."""
+    if not rate_hz > 0.0:
+        raise EvalError(f'resample_hz: {rate_hz:g} Hz is out of range; must be > 0')
+    check_time_step(1.0 / rate_hz, f'resample_hz {rate_hz:g} Hz: time step')
+    span = float(record.t_s[-1] - record.t_s[0])
+    _check_samples(span * rate_hz, f'resample_hz {rate_hz:g} Hz over {span:g} s')
     t = np.arange(record.t_s[0], record.t_s[-1] + 1e-9, 1.0 / rate_hz)
     y = np.stack(
         [np.interp(t, record.t_s, record.y[:, j]) for j in range(record.y.shape[1])], axis=1
@@ -364,6 +426,9 @@ def evaluate(
     hs = np.asarray(horizons_s, dtype=float)
     if hs.ndim != 1 or hs.size == 0 or np.any(hs <= 0.0) or not np.all(np.isfinite(hs)):
         raise EvalError(f'horizons must be positive and finite, got {list(horizons_s)}')
+    if np.any(hs > MAX_HORIZON_S):
+        msg = f'horizons: {float(hs.max()):g} s is out of range; allowed (0, {MAX_HORIZON_S:g}] s'
+        raise EvalError(msg)
     if not 0.0 <= warmup_fraction < 1.0:
         raise EvalError(f'warmup_fraction must be in [0, 1), got {warmup_fraction}')
     if protocol not in ('interp', 'steps'):
@@ -372,6 +437,7 @@ def evaluate(
     n = record.t_s.size
     n_warm = int(np.floor(warmup_fraction * n))
     dt = record.sample_dt_s
+    check_time_step(dt, f'{record.source}: time step (median input step)')
     pred = _build(predictor, record, col, n_warm, dt, dict(overrides or {}))
     t, y = record.t_s, record.y[:, col]
     if protocol == 'steps':
@@ -402,6 +468,13 @@ def evaluate(
             preds[i - n_warm] = pred.predict(h_eval)[:, 0]
     cost_us = (time.perf_counter() - t0) / n * 1e6
     ts = t[n_warm:]
+    if not np.all(np.isfinite(preds)):  # the maths overflowed: refuse, never a nan table
+        i = int(np.argmax(~np.all(np.isfinite(preds), axis=1)))
+        msg = (
+            f'{predictor}: non-finite forecast at t = {ts[i]:.6g} s of column '
+            f'{record.names[col]} ({record.source}): the values overflow its arithmetic'
+        )
+        raise EvalError(msg)
     if protocol == 'steps':
         truth = np.full_like(preds, np.nan)
         idx = np.arange(n_warm, n)
@@ -428,6 +501,13 @@ def evaluate(
             r / sd if sd > 0 else float('inf'),
             int(ok.sum()),
         )
+    if not any(count.values()):
+        span = float(t[-1] - t[n_warm]) if n_warm < n else 0.0
+        msg = (
+            f'{record.source}: no forecast could be scored at any horizon (the scored part is '
+            f'{span:.6g} s long; horizons {", ".join(f"{h:g}" for h in hs)} s)'
+        )
+        raise EvalError(msg)
     return EvalResult(
         predictor, tuple(float(h) for h in hs), nrmse, rmse, count, cost_us, ts, preds, truth
     )
@@ -532,10 +612,15 @@ def load_input(
 
 __all__ = [
     'DEFAULT_HORIZONS_S',
+    'DT_RANGE_S',
+    'MAX_ABS_VALUE',
+    'MAX_HORIZON_S',
+    'MAX_SAMPLES',
     'EvalError',
     'EvalResult',
     'PredictorError',
     'Record',
+    'check_time_step',
     'evaluate',
     'join_artefacts',
     'league_table',
