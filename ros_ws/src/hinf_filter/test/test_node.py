@@ -6,14 +6,12 @@ parameters. Every spin loop is bounded by a wall-clock deadline.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -23,16 +21,18 @@ from hinf_filter.hinf_filter_node import HinfFilterNode
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import DATA_QOS, DECK_POSE_FILTERED, DECK_POSE_MEASURED, DIAG_QOS
 from wavecomp_common.pose import pose_to_vector, quat_from_rpy
+from wavecomp_common.testing import NodeHarness
 from wavecomp_common.time_utils import NS
 
 DT_NS = 20_000_000
 T0_NS = 5 * NS
 
 
-class Harness:
+class Harness(NodeHarness):
     """The node under test plus a peer publishing measurements and collecting outputs."""
 
     def __init__(self, ctx: object, overrides: list[Parameter] | None = None) -> None:
+        super().__init__(ctx)
         self.node = HinfFilterNode(context=ctx, parameter_overrides=overrides or [])
         self.peer = Node('hinf_test_peer', context=ctx)
         self.out: list[PoseStamped] = []
@@ -40,29 +40,13 @@ class Harness:
         self.pub = self.peer.create_publisher(PoseStamped, DECK_POSE_MEASURED, DATA_QOS)
         self.peer.create_subscription(PoseStamped, DECK_POSE_FILTERED, self.out.append, DATA_QOS)
         self.peer.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, DIAG_QOS)
-        self.ex = SingleThreadedExecutor(context=ctx)
-        self.ex.add_node(self.node)
-        self.ex.add_node(self.peer)
+        self.add(self.node, self.peer)
         self.spin_until(
             lambda: (
                 self.pub.get_subscription_count() > 0 and self.node.pub.get_subscription_count() > 0
             ),
             10.0,
         )
-
-    def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
-        end = time.monotonic() + timeout_s
-        while not cond():
-            if time.monotonic() > end:
-                return False
-            self.ex.spin_once(timeout_sec=0.02)
-        return True
-
-    def settle(self, seconds: float = 0.3) -> None:
-        """Spin a little longer to make sure nothing else arrives."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
 
     def send(
         self,

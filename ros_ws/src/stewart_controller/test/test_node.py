@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -33,6 +29,7 @@ from wavecomp_common.contract import (
     LEG_NAMES,
 )
 from wavecomp_common.pose import pose_to_vector, vector_to_pose
+from wavecomp_common.testing import NodeHarness
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
 
 DT_NS = 20_000_000
@@ -67,10 +64,11 @@ def make_path(stamp_ns: int, n: int = 50, frame: str = 'world', step_ns: int = D
     return msg
 
 
-class Harness:
+class Harness(NodeHarness):
     """The controller node plus a peer node publishing inputs and recording outputs."""
 
     def __init__(self, ctx: object, overrides: list[Parameter]) -> None:
+        super().__init__(ctx)
         self.node = StewartControllerNode(
             context=ctx, parameter_overrides=[Parameter('use_sim_time', value=True), *overrides]
         )
@@ -82,9 +80,7 @@ class Harness:
         self.diags: list[DiagnosticArray] = []
         self.peer.create_subscription(JointTrajectory, LEG_COMMAND, self.cmds.append, DATA_QOS)
         self.peer.create_subscription(DiagnosticArray, DIAGNOSTICS, self.diags.append, DIAG_QOS)
-        self.ex = SingleThreadedExecutor(context=ctx)
-        self.ex.add_node(self.node)
-        self.ex.add_node(self.peer)
+        self.add(self.node, self.peer)
         assert self.spin_until(
             lambda: (
                 self.path_pub.get_subscription_count() > 0
@@ -92,19 +88,6 @@ class Harness:
                 and len(self.peer.get_publishers_info_by_topic(LEG_COMMAND)) > 0
             )
         )
-
-    def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
-        """Bounded spin until ``cond()`` (wall timeout)."""
-        end = time.monotonic() + timeout_s
-        while time.monotonic() < end:
-            if cond():
-                return True
-            self.ex.spin_once(timeout_sec=0.01)
-        return cond()
-
-    def settle(self, n: int = 20) -> None:
-        for _ in range(n):
-            self.ex.spin_once(timeout_sec=0.005)
 
     def set_clock(self, t_ns: int) -> None:
         msg = Clock()
@@ -119,7 +102,7 @@ class Harness:
         if answered:
             assert self.spin_until(lambda: len(self.cmds) > n), 'no command for the Path'
         else:
-            self.settle()
+            self.settle(0.1)
 
     def close(self) -> None:
         self.ex.shutdown()
@@ -150,7 +133,7 @@ def test_one_command_per_path_with_its_stamp(harness_factory, limits_check) -> N
     stamps = [T0_NS + k * DT_NS for k in range(40)]
     for s in stamps:
         h.send(make_path(s))
-    h.settle()
+    h.settle(0.1)
     assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == stamps
     for c in h.cmds:
         assert c.header.frame_id == 'deck' and list(c.joint_names) == list(LEG_NAMES)
@@ -200,7 +183,7 @@ def test_bad_paths_are_rejected_counted_and_held(harness_factory) -> None:
     h.send(make_path(t[4]), answered=False)  # already answered: nothing
     h.send(make_path(t[5], n=3))  # τ beyond the horizon: last pose
     h.send(make_path(t[6]))
-    h.settle()
+    h.settle(0.1)
     # a Path older than stale_timeout_s by the node clock (realtime lag): held. The stale timer is
     # cancelled here only to make the order deterministic (it would answer the late tick first).
     h.node._stale_timer.cancel()
@@ -252,7 +235,7 @@ def test_an_implausible_path_is_refused_unanswered_and_the_predictors_path_is_an
     assert len(h.cmds) == 3 and h.node.rejections.counts['out_of_range'] == 1
     for s in t[3:]:
         h.send(make_path(s))
-    h.settle()
+    h.settle(0.1)
     assert [stamp_to_ns(c.header.stamp) for c in h.cmds] == t
     assert dict(h.node.rejections.counts) == {'out_of_range': 1}
     assert h.node.counts['mode_track'] == 6  # every tick answered from the predictor's Path
@@ -284,7 +267,7 @@ def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factor
     for c in clock[:40]:  # 0.8 s without any Path
         h.set_clock(c)
         h.js_pub.publish(js)
-        h.settle(5)
+        h.settle(0.025)
     stale = [stamp_to_ns(m.header.stamp) for m in h.cmds]
     assert stale and all(s in clock for s in stale)
     assert stale == sorted(set(stale))  # strictly increasing, no repeats
@@ -294,16 +277,16 @@ def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factor
     # the predictor comes back: per tick the clock first, then its Path (lockstep order)
     for c in clock[40:]:
         h.set_clock(c)
-        h.settle(5)
+        h.settle(0.025)
         h.path_pub.publish(make_path(c))
-        h.settle(10)
+        h.settle(0.05)
     stamps = [stamp_to_ns(m.header.stamp) for m in h.cmds]
     assert stamps == sorted(set(stamps))  # never two answers for a tick
     assert set(clock[41:]) <= set(stamps)  # every tick answered
     assert h.node.counts['mode_track'] >= len(clock) - 42  # by the Paths, not the timer
     # /diagnostics: clock ran 10.0 → 11.18 s: one or two messages at the 1 s period
     h.set_clock(clock[-1] + NS)
-    h.settle(20)
+    h.settle(0.1)
     assert 1 <= len(h.diags) <= 3
     values = {kv.key: kv.value for kv in h.diags[-1].status[0].values}
     assert h.diags[-1].status[0].name.endswith('stewart_controller')

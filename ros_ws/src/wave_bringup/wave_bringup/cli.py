@@ -34,12 +34,10 @@ metrics.json."""
 
 
 def _ros_defaults() -> None:
-    # The pip ROS wheels leave these unset; a run and its child processes need them.
-    os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    os.environ.setdefault('ROS_DISTRO', 'jazzy')
-    os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    os.environ.setdefault('MPLBACKEND', 'Agg')
+    # The pip ROS wheels leave the ROS variables unset; a run and its child processes need them.
+    from wavecomp_common.ros_env import apply_ros_defaults
+
+    apply_ros_defaults()
 
 
 def _shown(text: str, limit: int = 60) -> str:

@@ -19,6 +19,7 @@ from hinf_filter.design import filter_delay_s
 from wave_bringup.config import ExperimentConfig, config_hash
 from wave_sim.ship import DeckMotionModel
 from wavecomp_common.config import flatten
+from wavecomp_common.spin import spin_until
 
 #: every predictor runs from one module; ``--predictor NAME`` picks it (same node name, same topics).
 PREDICTOR_MODULE = 'wave_predictor'
@@ -393,12 +394,9 @@ class InProcessGraph:
         return not missing_links(self.nodes['wave_sim'], self.cfg, names, matched)
 
     def _spin_until(self, cond: Any, timeout_s: float | None) -> None:
-        end = None if timeout_s is None else time.monotonic() + timeout_s
-        while not cond():
-            if end is not None and time.monotonic() > end:
-                msg = f'in-process graph: condition not reached within {timeout_s} s'
-                raise TimeoutError(msg)
-            self.executor.spin_once(timeout_sec=0.05)
+        if not spin_until(self.executor, cond, timeout_s, period_s=0.05):
+            msg = f'in-process graph: condition not reached within {timeout_s} s'
+            raise TimeoutError(msg)
 
     def close(self) -> None:
         import rclpy

@@ -14,6 +14,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from wavecomp_common.contract import DIAG_QOS
+from wavecomp_common.spin import spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
 
 
@@ -86,9 +87,7 @@ class GraphMonitor:
 
     def spin(self, seconds: float) -> None:
         """Process callbacks for about ``seconds`` of wall time."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=max(0.0, min(0.02, end - time.monotonic())))
+        spin_for(self.executor, seconds)
 
     def rogue_publishers(
         self, expected: dict[str, set[str]], allow_duplicates: set[str] | None = None

@@ -51,6 +51,7 @@ from wave_bringup.graph import (
 )
 from wavecomp_common.domain import DomainLease, lease_domain
 from wavecomp_common.node_main import PARENT_FD_ENV
+from wavecomp_common.ros_env import RMW, run_environment
 
 #: wall time the graph must stay complete before the first tick [s] (DDS matching, see _wait_graph)
 SETTLE_S = 1.0
@@ -111,26 +112,9 @@ class NodeProcess:
         return '\n'.join(lines[-n:])
 
 
-#: the RMW every process of a run uses (the one the pip wheels ship)
-RMW = 'rmw_fastrtps_cpp'
-
-
 def ros_env(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str]:
-    """Environment of a node process: the pip ROS install, a private domain, the run's discovery.
-
-    The RMW and discovery range are set, not taken from the user's environment: a shell's
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`` must not expose a run (``run.discovery_range`` is
-    the explicit way; ``ROS_STATIC_PEERS`` from the environment is kept, see docs/multihost.md).
-    """
-    env = dict(os.environ)
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
-    env.setdefault('ROS_DISTRO', 'jazzy')
-    env['RMW_IMPLEMENTATION'] = RMW
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['PYTHONUNBUFFERED'] = '1'
-    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
-    return env
+    """Environment of a node process (wavecomp_common.ros_env.run_environment)."""
+    return run_environment(domain_id, discovery_range)
 
 
 def discovery_record(cfg: ExperimentConfig, extra_env: dict[str, str]) -> dict[str, Any]:

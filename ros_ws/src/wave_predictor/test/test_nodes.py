@@ -8,7 +8,6 @@ loop is bounded by a wall-clock deadline.
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -16,7 +15,6 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -31,18 +29,20 @@ from wavecomp_common.contract import (
     DIAG_QOS,
 )
 from wavecomp_common.pose import pose_to_vector, quat_from_rpy
+from wavecomp_common.testing import NodeHarness
 from wavecomp_common.time_utils import NS
 
 DT_NS = 20_000_000
 T0_NS = 3 * NS
 
 
-class Harness:
+class Harness(NodeHarness):
     """The node under test plus a peer that publishes deck poses and collects Paths/diagnostics."""
 
     def __init__(
         self, ctx: object, predictor: str, overrides: list[Parameter] | None = None
     ) -> None:
+        super().__init__(ctx)
         self.node = PredictorNode(predictor, context=ctx, parameter_overrides=overrides or [])
         self.peer = Node('predictor_test_peer', context=ctx)
         self.out: list[Path] = []
@@ -51,28 +51,13 @@ class Harness:
         self.pub_true = self.peer.create_publisher(PoseStamped, DECK_POSE_TRUE, DATA_QOS)
         self.peer.create_subscription(Path, DECK_POSE_PREDICTED, self.out.append, DATA_QOS)
         self.peer.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, DIAG_QOS)
-        self.ex = SingleThreadedExecutor(context=ctx)
-        self.ex.add_node(self.node)
-        self.ex.add_node(self.peer)
+        self.add(self.node, self.peer)
         assert self.spin_until(
             lambda: (
                 self.pub.get_subscription_count() > 0 and self.node.pub.get_subscription_count() > 0
             ),
             10.0,
         )
-
-    def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
-        end = time.monotonic() + timeout_s
-        while not cond():
-            if time.monotonic() > end:
-                return False
-            self.ex.spin_once(timeout_sec=0.02)
-        return True
-
-    def settle(self, seconds: float = 0.3) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.02)
 
     @staticmethod
     def pose(

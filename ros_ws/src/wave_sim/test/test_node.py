@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -19,15 +20,17 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wave_sim.wave_sim_node import WaveSimNode
 from wavecomp_common import contract as c
+from wavecomp_common.testing import NodeHarness
 from wavecomp_common.time_utils import NS, stamp_to_ns
 
 DT_NS = NS // 50  # default 50 Hz control tick
 
 
-class Harness:
+class Harness(NodeHarness):
     """The sim plus a probe node that records every contract topic and answers commands."""
 
     def __init__(self, ctx: Any, params: dict[str, Any], answer: bool = True) -> None:
+        super().__init__(ctx)
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         self.sim = WaveSimNode(context=ctx, parameter_overrides=overrides)
         self.probe = rclpy.create_node('probe', context=ctx)
@@ -48,9 +51,7 @@ class Harness:
         self.cmd_pub = self.probe.create_publisher(JointTrajectory, c.LEG_COMMAND, c.DATA_QOS)
         self.answer = answer
         self.probe.create_subscription(PoseStamped, c.DECK_POSE_MEASURED, self._on_meas, c.DATA_QOS)
-        self.ex = SingleThreadedExecutor(context=ctx)
-        self.ex.add_node(self.sim)
-        self.ex.add_node(self.probe)
+        self.add(self.sim, self.probe)
 
     def command(
         self, stamp: Any, lengths: np.ndarray | None = None, names: list[str] | None = None
@@ -66,15 +67,15 @@ class Harness:
         if self.answer:
             self.command(msg.header.stamp)
 
-    def spin_until(self, cond: Any, timeout_s: float = 30.0) -> None:
-        end = time.monotonic() + timeout_s
-        while not cond():
-            assert time.monotonic() < end, 'timed out'
-            self.ex.spin_once(timeout_sec=0.02)
+    def wait_until(
+        self, cond: Callable[[], bool], timeout_s: float = 30.0, what: str = 'condition'
+    ) -> None:
+        """The base harness's wait, with room for a whole short sim run (30 s)."""
+        super().wait_until(cond, timeout_s, what)
 
-    def settle(self) -> None:
+    def wait_matched(self) -> None:
         # wait until the probe's endpoints match the sim's (no message may be lost)
-        self.spin_until(
+        self.wait_until(
             lambda: (
                 self.sim.pub_meas.get_subscription_count() >= 1
                 and self.cmd_pub.get_subscription_count() >= 1
@@ -91,10 +92,10 @@ class Harness:
 def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
     h = Harness(ros_context, {'sim.duration_s': 1.0})
     try:
-        h.settle()
+        h.wait_matched()
         h.sim.start()
-        h.spin_until(lambda: h.sim.finished)
-        h.spin_until(lambda: len(h.got[c.PLATFORM_POSE]) >= 51)
+        h.wait_until(lambda: h.sim.finished)
+        h.wait_until(lambda: len(h.got[c.PLATFORM_POSE]) >= 51)
         clocks = [stamp_to_ns(m.clock) for m in h.got[c.CLOCK]]
         assert clocks == [k * DT_NS for k in range(51)], '/clock advances by exactly one tick'
         frames = {
@@ -127,7 +128,7 @@ def test_lockstep_ticks_and_topic_contract(ros_context: Any) -> None:
                 if s.name.endswith('wave_sim') and s.message == 'finished'
             ]
 
-        h.spin_until(lambda: len(final()) == 1)
+        h.wait_until(lambda: len(final()) == 1)
         values = {kv.key: kv.value for kv in final()[0].values}
         assert values['ticks'] == '51' and values['deadline_misses'] == '0'
     finally:
@@ -141,29 +142,29 @@ def test_lockstep_waits_for_the_tick_command_and_holds_on_a_miss(ros_context: An
         answer=False,
     )
     try:
-        h.settle()
+        h.wait_matched()
         h.sim.start()
         t0 = time.monotonic()
         # tick 0 waits first_tick_timeout_s (2 s), not the 0.3 s deadline of later ticks
-        h.spin_until(lambda: time.monotonic() - t0 > 0.6)
+        h.wait_until(lambda: time.monotonic() - t0 > 0.6)
         assert h.sim.tick == 0 and h.sim.misses == 0, 'no command for tick 0: the sim must not step'
         # a command with the wrong stamp is rejected and does not release the tick
         wrong = h.got[c.CLOCK][0].clock
         wrong.nanosec += 1
         h.command(wrong)
-        h.spin_until(lambda: h.sim.rejections.counts['stale_stamp'] == 1)
+        h.wait_until(lambda: h.sim.rejections.counts['stale_stamp'] == 1)
         assert h.sim.tick == 0
         # the right stamp releases exactly one tick
         h.command(h.got[c.DECK_POSE_MEASURED][0].header.stamp)
-        h.spin_until(lambda: h.sim.tick == 1)
+        h.wait_until(lambda: h.sim.tick == 1)
         # now nobody answers: after the deadline the tick advances as a counted miss
-        h.spin_until(lambda: h.sim.tick == 2, timeout_s=5.0)
+        h.wait_until(lambda: h.sim.tick == 2, timeout_s=5.0)
         assert h.sim.misses == 1
         # malformed commands are rejected, counted, never applied
         stamp = h.got[c.DECK_POSE_MEASURED][-1].header.stamp
         h.command(stamp, names=['a', 'b'])
         h.command(stamp, lengths=np.full(6, np.nan))
-        h.spin_until(
+        h.wait_until(
             lambda: (
                 h.sim.rejections.counts['malformed'] == 1
                 and h.sim.rejections.counts['invalid_values'] == 1
@@ -193,22 +194,22 @@ def test_commands_outside_the_leg_limits_are_refused_counted_and_the_legs_hold(
 
     h.sim.actuators.command = spy
     try:
-        h.settle()
+        h.wait_matched()
         h.sim.start()
         g, n0 = h.sim.geometry, h.sim.neutral_lengths
         # tick 0: a normal command, half the speed limit for one tick from neutral: accepted
         ok = n0 + 0.5 * g.leg_speed_max_mps * (DT_NS / NS) * np.array([1, -1, 1, -1, 1, -1])
-        h.spin_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 1)
+        h.wait_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 1)
         h.command(h.got[c.DECK_POSE_MEASURED][0].header.stamp, ok)
-        h.spin_until(lambda: h.sim.tick == 1)
-        h.spin_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 2)
+        h.wait_until(lambda: h.sim.tick == 1)
+        h.wait_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) == 2)
         stamp = h.got[c.DECK_POSE_MEASURED][1].header.stamp
         # tick 1: 50 m, 1e6 m, a NaN, and a stroke-legal jump at 15 m/s: all refused
         nan = ok.copy()
         nan[2] = np.nan
         for bad in (np.full(6, 50.0), np.full(6, 1e6), nan, ok + 0.3):
             h.command(stamp, bad)
-        h.spin_until(lambda: h.sim.stats()[c.COMMANDS_OUT_OF_LIMITS] == 4)
+        h.wait_until(lambda: h.sim.stats()[c.COMMANDS_OUT_OF_LIMITS] == 4)
         counts = h.sim.rejections.counts
         assert counts[c.REJECT_OUT_OF_LIMITS] == 3 and counts['invalid_values'] == 1
         # none of them answered the tick or reached the actuators: the legs hold the last accepted
@@ -217,14 +218,14 @@ def test_commands_outside_the_leg_limits_are_refused_counted_and_the_legs_hold(
         # the controller's command (the same lengths: holding) still answers the tick
         h.answer = True  # from tick 2 on the probe answers with the neutral lengths (0.5 m/s)
         h.command(stamp, ok)
-        h.spin_until(lambda: h.sim.finished)
+        h.wait_until(lambda: h.sim.finished)
         assert h.sim.misses == 0 and h.sim.tick == 4
         want = [ok, ok, n0, n0]
         assert len(applied) == len(want)
         for got, exp in zip(applied, want):
             np.testing.assert_array_equal(got, exp)
         # the count is on /diagnostics, cumulative, beside the rejection reasons
-        h.spin_until(
+        h.wait_until(
             lambda: any(s.message == 'finished' for m in h.got[c.DIAGNOSTICS] for s in m.status)
         )
         final = [s for m in h.got[c.DIAGNOSTICS] for s in m.status if s.message == 'finished']
@@ -241,9 +242,9 @@ def test_commands_outside_the_leg_limits_are_refused_counted_and_the_legs_hold(
 def test_a_normal_run_refuses_no_command_and_reports_zero(ros_context: Any) -> None:
     h = Harness(ros_context, {'sim.duration_s': 0.2})
     try:
-        h.settle()
+        h.wait_matched()
         h.sim.start()
-        h.spin_until(lambda: h.sim.finished)
+        h.wait_until(lambda: h.sim.finished)
         st = h.sim.stats()
         assert st[c.COMMANDS_OUT_OF_LIMITS] == 0 and st['commands_rejected'] == 0
     finally:
@@ -261,10 +262,10 @@ def test_step_scenario_moves_the_wave_platform(ros_context: Any) -> None:
         },
     )
     try:
-        h.settle()
+        h.wait_matched()
         h.sim.start()
-        h.spin_until(lambda: h.sim.finished)
-        h.spin_until(lambda: len(h.got[c.DECK_POSE_TRUE]) >= 151)
+        h.wait_until(lambda: h.sim.finished)
+        h.wait_until(lambda: len(h.got[c.DECK_POSE_TRUE]) >= 151)
         z = np.array([m.pose.position.z for m in h.got[c.DECK_POSE_TRUE]])
         assert abs(z[:25]).max() < 1e-3  # flat before the step
         # rate-limited to the platform's 0.5 m/s: 0.3 m takes 0.6 s, so the deck is up by t = 1.5 s
@@ -300,10 +301,10 @@ def test_the_measurement_is_the_true_deck_delayed_by_exactly_the_configured_dela
     h.sim.world.step = logged_step
     try:
         assert h.sim.sensor.effective_delay_s == delay
-        h.settle()
+        h.wait_matched()
         h.sim.start()
-        h.spin_until(lambda: h.sim.finished)
-        h.spin_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) >= 51)
+        h.wait_until(lambda: h.sim.finished)
+        h.wait_until(lambda: len(h.got[c.DECK_POSE_MEASURED]) >= 51)
     finally:
         h.close()
     from wavecomp_common.pose import hrp_of, pose_to_vector

@@ -1,0 +1,73 @@
+"""Test support shared by every package's tests: a private ROS domain and context per test, and a
+harness that spins the node under test with its peers.
+
+Registered in the workspace conftest (``pytest_plugins``), so the fixtures ``ros_domain_id`` and
+``ros_context`` are there for every test. Imports pytest and rclpy; production code never imports
+this module (it uses :mod:`wavecomp_common.spin`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import pytest
+
+from wavecomp_common.spin import spin_for, spin_until
+
+
+@pytest.fixture
+def ros_domain_id() -> Iterator[int]:
+    """A ROS_DOMAIN_ID leased for this test only (no other live process holds it)."""
+    from wavecomp_common.domain import lease_domain
+
+    with lease_domain() as lease:
+        yield lease.domain_id
+
+
+@pytest.fixture
+def ros_context(ros_domain_id: int) -> Iterator[object]:
+    """An initialised rclpy Context on a private domain; shut down after the test."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+class NodeHarness:
+    """One executor spinning the node under test and the test's peer nodes.
+
+    Subclasses create their nodes, then :meth:`add` them. ``spin_until`` returns whether the
+    condition was reached; ``wait_until`` fails the test saying what was awaited.
+    """
+
+    def __init__(self, ctx: Any) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.ex = SingleThreadedExecutor(context=ctx)
+
+    def add(self, *nodes: Any) -> None:
+        for node in nodes:
+            self.ex.add_node(node)
+
+    def spin_until(self, cond: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+        """Spin until ``cond()`` or ``timeout_s`` of wall time; True if reached."""
+        return spin_until(self.ex, cond, timeout_s)
+
+    def wait_until(
+        self, cond: Callable[[], bool], timeout_s: float = 5.0, what: str = 'condition'
+    ) -> None:
+        """:meth:`spin_until`, failing the test (AssertionError naming ``what``) on timeout."""
+        assert self.spin_until(cond, timeout_s), f'timed out after {timeout_s} s waiting for {what}'
+
+    def settle(self, seconds: float = 0.3) -> None:
+        """Spin ``seconds`` longer, so that anything still in flight arrives."""
+        spin_for(self.ex, seconds)
+
+    def close(self) -> None:
+        self.ex.shutdown()
