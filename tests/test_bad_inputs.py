@@ -493,3 +493,26 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_naming_enospc(
     assert str(bag) in rec.write_failure
     assert rec.write_errors >= 1
     assert not is_being_recorded(bag)
+
+
+def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
+    """`wavecomp bag info BAG | head -0`: the reader is gone before the first line; the CLI stops
+    writing with exit 141 (128 + SIGPIPE) and no BrokenPipeError traceback."""
+    bag = small_bag(tmp_path / 'bag')
+    r, w = os.pipe()
+    os.close(r)  # the reader has left before anything is written
+    try:
+        proc = subprocess.run(
+            [sys.executable, '-m', 'wave_bringup.cli', 'bag', 'info', str(bag)],
+            cwd=tmp_path,
+            env=_env(),
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+    finally:
+        os.close(w)
+    assert 'Traceback' not in proc.stderr, proc.stderr
+    assert proc.returncode == 141, (proc.returncode, proc.stderr)

@@ -191,3 +191,12 @@ def test_outcome_verdicts() -> None:
     line = verdict_line({'run_id': 'r', 'exit_code': 4, 'fault': bad})
     assert line == f'wavecomp: run r FAILED (exit 4): {bad}'
     assert verdict_line({'run_id': 'r', 'exit_code': 0}) == 'wavecomp: run r OK'
+
+
+def test_a_node_that_died_of_a_full_disk_is_said_to_have() -> None:
+    """The recorder's last line on ENOSPC (see test_bad_inputs) becomes part of the run's fault."""
+    from wave_bringup.orchestrator import _death_cause
+
+    tail = '[recorder] cannot write the bag x.mcap: no space left on device (ENOSPC); recording …'
+    assert _death_cause(tail) == ': no space left on device (ENOSPC)'
+    assert _death_cause('[recorder] closed bag x.mcap') == ''

@@ -18,6 +18,7 @@ import argparse
 import errno
 import os
 import shlex
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -333,6 +334,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``wavecomp …``; a reader that closes the pipe early (``wavecomp bag info X | head``) ends
+    the output quietly (exit 141 = 128 + SIGPIPE, as a shell tool would), not with a traceback."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail too
+        return 128 + signal.SIGPIPE
+
+
+def _main(argv: list[str] | None = None) -> int:
     _ros_defaults()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:

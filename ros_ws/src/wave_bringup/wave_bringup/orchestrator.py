@@ -341,7 +341,7 @@ class Orchestrator:
                 p.returncode = code
                 if sim_time_s is not None and self._restart(role, p, code, sim_time_s):
                     continue
-                self.fault = f'node {role} died with exit code {code}'
+                self.fault = f'node {role} died with exit code {code}' + _death_cause(p.tail(5))
                 self.result['fault_detected_monotonic'] = time.monotonic()
                 msg = f'{self.fault}; last log lines ({p.log_path}):\n{p.tail()}'
                 raise OrchestratorError(msg)
@@ -614,6 +614,11 @@ class Orchestrator:
     def close(self) -> None:
         self._close_lifeline()
         self.domain.close()
+
+
+def _death_cause(tail: str) -> str:
+    """': no space left on device (ENOSPC)' if a node's last log lines say so, else ''."""
+    return ': no space left on device (ENOSPC)' if 'ENOSPC' in tail else ''
 
 
 def _proc_state(pid: int) -> str:
