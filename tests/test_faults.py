@@ -21,7 +21,7 @@ from rosbags.highlevel import AnyReader
 from wave_bringup.bag.reader import needs_recovery, recover
 from wave_bringup.config import build_config, load_config
 from wave_bringup.experiment import run_experiment
-from wave_bringup.metrics import leg_metrics
+from wave_bringup.report import leg_metrics
 from wave_bringup.series import find_bag, load_series
 from wave_sim.faults import FaultConfig, FaultError, SensorFaults, fault_times
 from wavecomp_common.config import ConfigError

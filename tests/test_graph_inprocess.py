@@ -10,7 +10,7 @@ import pytest
 
 from wave_bringup.config import load_config
 from wave_bringup.graph import InProcessGraph
-from wave_bringup.metrics import motion_metrics
+from wave_bringup.report import motion_metrics
 from wave_bringup.series import load_series
 
 

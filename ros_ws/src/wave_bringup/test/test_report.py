@@ -82,8 +82,8 @@ def make_run(
     from wave_bringup.bag.writer import BagWriter
     from wave_bringup.config import build_config, config_dict, config_hash
     from wave_bringup.graph import filter_design, lead_time_parts
-    from wave_bringup.metrics import compute_metrics
     from wave_bringup.orchestrator import save_json
+    from wave_bringup.report import compute_metrics
     from wave_bringup.series import load_series
     from wave_sim.sensor import MotionSensor
     from wave_sim.ship import DeckMotionModel
@@ -384,7 +384,7 @@ def test_encounter_spectrum_matches_a_long_record() -> None:
     """Independent check of the Fig. 7 encounter map: Welch of 1 h of wave_sim's elevation at the
     moving ship vs the ITTC target mapped by encounter_spectrum (±15 % over the energetic band)."""
     from wave_bringup.config import build_config
-    from wave_bringup.report import _welch, encounter_spectrum
+    from wave_bringup.report.analysis import _welch, encounter_spectrum
     from wave_sim.sea import resolved_hs_tp
     from wave_sim.ship import DeckMotionModel
     from wave_sim.spectra import spectrum

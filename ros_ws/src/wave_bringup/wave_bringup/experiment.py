@@ -10,7 +10,6 @@ from typing import Any
 from wave_bringup import stop as stop_request
 from wave_bringup.config import ExperimentConfig
 from wave_bringup.graph import lead_time_parts
-from wave_bringup.metrics import compute_metrics, format_table
 from wave_bringup.orchestrator import (
     Orchestrator,
     OrchestratorError,
@@ -18,6 +17,7 @@ from wave_bringup.orchestrator import (
     lead_time_budget,
     save_json,
 )
+from wave_bringup.report import compute_metrics, format_table, render_report
 from wave_bringup.series import load_series
 from wavecomp_common.contract import COMMANDS_OUT_OF_LIMITS
 
@@ -174,8 +174,6 @@ def _run_experiment(
     say(f'wavecomp: metrics {orch.run_dir / "metrics.json"}')
     if metrics['exit_code'] == 0 and cfg.run.record and cfg.run.report:
         try:
-            from wave_bringup.report import render_report
-
             page = render_report(orch.run_dir)
             metrics['report'] = str(page)
             save_json(orch.run_dir / 'metrics.json', metrics)
