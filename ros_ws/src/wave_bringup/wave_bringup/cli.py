@@ -242,7 +242,7 @@ DELEGATED = {
         'publish a recorded bag, like ros2 bag play',
     ),
     'replay-predict': (
-        'wave_bringup.bag.replay_predict',
+        'wave_bringup.replay_predict',
         'replay_predict_main',
         'replay one recording into several predictors and print a league table',
     ),

@@ -9,13 +9,12 @@ Examples::
     python -m wave_predictor.eval_cli --input runs/<id>/ --predictor fft_kalman,ar --column roll
 
 See :mod:`wave_predictor.evaluate` for the protocol (causal streaming, NRMSE = RMSE/std after the
-warm-up, spline truth at t + h).
+warm-up, spline truth at t + h) and :mod:`wave_predictor.scoring` for the scores, table and JSON.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import re
 import sys
 from pathlib import Path
@@ -38,6 +37,7 @@ from wave_predictor.evaluate import (
     truncate,
 )
 from wave_predictor.registry import PREDICTORS
+from wave_predictor.scoring import write_json
 from wavecomp_common.config import ConfigError
 
 
@@ -216,8 +216,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(league_table(results, title))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(results_json(results), indent=2) + '\n')
+        write_json(args.json, results_json(results))
     if args.plot:
         kind, _, where = record.source.partition(':')
         label = (

@@ -1,17 +1,19 @@
-"""Offline, causal evaluation of predictors on records: NRMSE per horizon and a league table.
+"""Offline, causal evaluation of predictors on records: the offline input of the scoring.
 
-Protocol (the same predictor objects as the nodes, no ROS):
+Protocol (the same predictor objects as the nodes, no ROS; the scores, table and JSON are
+:mod:`wave_predictor.scoring`'s):
 
 * The record's input is streamed sample by sample through :meth:`Predictor.update`; after each
   sample of the scored part (after the first ``warmup_fraction`` of the samples) the predictor is
   asked for every horizon. Nothing from the future enters a forecast. ``ls_ar_ref`` is fitted
   once on the warm-up part (the issue's "first half"), then frozen.
 * Truth at ``t_i + h``: ``protocol='interp'`` (default) evaluates the not-a-knot cubic spline of
-  the truth record at ``t_i + h`` (arbitrary horizons, any rate); scores whose ``t_i + h`` falls in
-  a truth step longer than 1.5 nominal samples (the buoy's half-hour joins), or past the end,
-  are skipped. ``protocol='steps'`` rounds each horizon to ``k = max(1, round(h/dt))`` whole
-  samples and compares with the sample ``i + k`` itself (records whose input is the truth, with
-  regular steps only): the protocol of the issue's AR(30 s) reference numbers.
+  the truth record at ``t_i + h`` (arbitrary horizons, any rate; :func:`scoring.truth_at`);
+  scores whose ``t_i + h`` falls in a truth step longer than 1.5 nominal samples (the buoy's
+  half-hour joins), or past the end, are skipped. ``protocol='steps'`` rounds each horizon to
+  ``k = max(1, round(h/dt))`` whole samples and compares with the sample ``i + k`` itself
+  (records whose input is the truth, with regular steps only): the protocol of the issue's
+  AR(30 s) reference numbers.
 * ``NRMSE(h) = RMSE(h) / std(truth at the scored times)``.
 * Irregular input steps (the buoy's 0.78-2.34 s joins) are streamed as they are: the predictors
   bridge a missing sample (see :class:`wave_predictor.base.Predictor`); ``resample_hz`` instead
@@ -33,13 +35,27 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.registry import make_predictor
+from wave_predictor.scoring import (
+    DOF_NAMES,
+    Column,
+    PredictorScore,
+    clean_series,
+    find_topic,
+    horizon_key,
+    json_value,
+    nrmse_per_horizon,
+    pose_series,
+    truth_at,
+)
+from wave_predictor.scoring import league_table as _league_table
 
 DEFAULT_HORIZONS_S = (0.25, 0.5, 1.0, 2.0, 3.0, 5.0)
-HRP_NAMES = ('heave', 'roll', 'pitch')
+HRP_NAMES = DOF_NAMES
+#: the extra column of the predict-eval table
+COST_COLUMN = Column('us/smp', 'cost_us', 9, '.1f')
 
 # Input limits, checked before anything is allocated. The predictors size their windows in
 # samples (window_s / dt): a 1e-12 s step asked ar for a 684 TiB ring buffer.
@@ -166,39 +182,14 @@ def load_csv(path: str | Path) -> Record:
     return Record(t, y, names, t, y, f'csv:{path}')
 
 
-def _find_topic(topics: Iterable[str], suffix: str) -> str | None:
-    for name in topics:
-        if name.rstrip('/').endswith(suffix):
-            return name
-    return None
-
-
-def _pose_rows(msgs: Iterable[Any]) -> tuple[np.ndarray, np.ndarray]:
-    from wavecomp_common.pose import rpy_from_quat  # REP-103 convention of the contract
-
-    ts, rows = [], []
-    for m in msgs:
-        st = m.header.stamp
-        p, o = m.pose.position, m.pose.orientation
-        rpy = rpy_from_quat(o.x, o.y, o.z, o.w)
-        ts.append(int(st.sec) * 1_000_000_000 + int(st.nanosec))
-        rows.append((p.z, rpy[0], rpy[1]))
-    t = np.array(ts, dtype=np.int64) / 1e9
-    y = np.array(rows, dtype=float).reshape(-1, 3)
-    order = np.argsort(t, kind='stable')
-    t, y = t[order], y[order]
-    keep = np.concatenate([[True], np.diff(t) > 0.0]) & np.all(np.isfinite(y), axis=1)
-    return t[keep], y[keep]
-
-
 def load_bag(
     path: str | Path, input_topic: str = 'deck/pose_filtered', truth_topic: str = 'deck/pose_true'
 ) -> Record:
     """A rosbag2 (MCAP) of this project: input and truth poses → heave/roll/pitch records.
 
     ``path`` is the bag directory (with metadata.yaml) or its ``.mcap`` file. Message stamps
-    (header.stamp, sim time) are the sample times; duplicate/out-of-order stamps and non-finite
-    poses are dropped (as the node would reject them).
+    (header.stamp, sim time) are the sample times; duplicate/out-of-order stamps and unusable
+    poses (non-finite, zero quaternion) are dropped (as the node would reject them).
     """
     path = Path(path)
     bagdir = path if path.is_dir() else path.parent
@@ -209,7 +200,7 @@ def load_bag(
 
             with AnyReader([bagdir]) as reader:
                 names = {c.topic for c in reader.connections}
-                found = {k: _find_topic(names, k) for k in msgs}
+                found = {k: find_topic(names, k) for k in msgs}
                 if found[input_topic] is None:
                     msg = f'{path}: no topic {input_topic} (topics: {", ".join(sorted(names))})'
                     raise EvalError(msg)
@@ -222,17 +213,17 @@ def load_bag(
 
             for m in read_ros2_messages(str(path)):
                 for key in msgs:
-                    if m.channel.topic.rstrip('/').endswith(key):
+                    if find_topic((m.channel.topic,), key):
                         msgs[key].append(m.ros_msg)
     except EvalError:
         raise
     except Exception as exc:  # noqa: BLE001 - any reader failure is a bad bag
         msg = f'cannot read bag {path}: {exc}'
         raise EvalError(msg) from None
-    t, y = _pose_rows(msgs[input_topic])
+    t, y = clean_series(*pose_series(msgs[input_topic]))
     _check_times(t, f'{path} {input_topic}')
     if msgs[truth_topic]:
-        tt, yt = _pose_rows(msgs[truth_topic])
+        tt, yt = clean_series(*pose_series(msgs[truth_topic]))
     else:
         tt, yt = t, y
     return Record(t, y, HRP_NAMES, tt, yt, f'bag:{path}')
@@ -356,32 +347,43 @@ def truncate(record: Record, max_samples: int) -> Record:
     )
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class EvalResult:
-    """Scores of one predictor on one record column."""
+    """One predictor on one record column: its :class:`PredictorScore` (one channel, the
+    column) and the scored traces, with the score by horizon (``nrmse[h]``)."""
 
-    predictor: str
-    horizons_s: tuple[float, ...]
-    nrmse: dict[float, float]
-    rmse: dict[float, float]
-    n_scored: dict[float, int]
-    cost_us: float  # mean wall time per sample (update + predict) [µs]
+    score: PredictorScore
     trace_t_s: np.ndarray  # scored origin times (for plots)
     trace_pred: np.ndarray  # (n_scored_all, k) forecasts
     trace_truth: np.ndarray  # (n_scored_all, k) truth (nan where unscored)
 
+    @property
+    def predictor(self) -> str:
+        return self.score.predictor
 
-def _truth_at(record: Record, col: int, tq: np.ndarray) -> np.ndarray:
-    """Cubic-spline truth at query times; nan outside the record or inside a long truth step."""
-    tt, yt = record.truth_t_s, record.truth_y[:, col]
-    spl = make_interp_spline(tt, yt, k=3)
-    out = spl(np.clip(tq, tt[0], tt[-1]))
-    dtn = float(np.median(np.diff(tt)))
-    j = np.clip(np.searchsorted(tt, tq, side='right'), 1, tt.size - 1)
-    long_step = (tt[j] - tt[j - 1]) > 1.5 * dtn
-    bad = (tq < tt[0]) | (tq > tt[-1]) | long_step
-    out[bad] = np.nan
-    return out
+    @property
+    def horizons_s(self) -> tuple[float, ...]:
+        return self.score.horizons_s
+
+    @property
+    def cost_us(self) -> float:
+        """Mean wall time per sample (update + predict) [µs]."""
+        return self.score.cost_us
+
+    @property
+    def nrmse(self) -> dict[float, float]:
+        return self._by_horizon(next(iter(self.score.nrmse.values())))
+
+    @property
+    def rmse(self) -> dict[float, float]:
+        return self._by_horizon(next(iter(self.score.rmse.values())))
+
+    @property
+    def n_scored(self) -> dict[float, int]:
+        return self._by_horizon(self.score.n_scored)
+
+    def _by_horizon(self, values: Sequence[Any]) -> dict[float, Any]:
+        return dict(zip(self.horizons_s, values))
 
 
 def _build(
@@ -486,65 +488,38 @@ def evaluate(
             col_truth[np.flatnonzero(ok)[regular]] = y[jj[regular]]
             truth[:, j] = col_truth
     else:
-        truth = np.stack([_truth_at(record, col, ts + h) for h in hs], axis=1)
-    nrmse, rmse, count = {}, {}, {}
-    for j, h in enumerate(hs):
-        ok = np.isfinite(truth[:, j])
-        if ok.sum() < 2:
-            nrmse[float(h)], rmse[float(h)], count[float(h)] = float('nan'), float('nan'), 0
-            continue
-        e = preds[ok, j] - truth[ok, j]
-        r = float(np.sqrt(np.mean(e**2)))
-        sd = float(np.std(truth[ok, j]))
-        rmse[float(h)], nrmse[float(h)], count[float(h)] = (
-            r,
-            r / sd if sd > 0 else float('inf'),
-            int(ok.sum()),
-        )
-    if not any(count.values()):
+        truth = truth_at(record.truth_t_s, record.truth_y[:, col], ts[:, None] + hs[None, :])
+    nrmse, rmse, count = nrmse_per_horizon(preds, truth)
+    if not any(count):
         span = float(t[-1] - t[n_warm]) if n_warm < n else 0.0
         msg = (
             f'{record.source}: no forecast could be scored at any horizon (the scored part is '
             f'{span:.6g} s long; horizons {", ".join(f"{h:g}" for h in hs)} s)'
         )
         raise EvalError(msg)
-    return EvalResult(
-        predictor, tuple(float(h) for h in hs), nrmse, rmse, count, cost_us, ts, preds, truth
+    name = record.names[col]
+    score = PredictorScore(
+        predictor,
+        tuple(float(h) for h in hs),
+        {name: nrmse},
+        count,
+        {name: rmse},
+        cost_us=cost_us,
     )
+    return EvalResult(score, ts, preds, truth)
 
 
-def horizon_key(h: float) -> str:
-    """JSON key of a horizon: '0.25', '1', '2.5' (shortest exact text)."""
-    return f'{h:g}'
-
-
-def results_json(results: Sequence[EvalResult]) -> dict[str, dict[str, float]]:
-    """``{"<predictor>": {"<horizon_s>": nrmse}}``."""
+def results_json(results: Sequence[EvalResult]) -> dict[str, dict[str, float | None]]:
+    """``{"<predictor>": {"<horizon_s>": nrmse}}`` (null: not scored)."""
     return {
-        r.predictor: {horizon_key(h): round(r.nrmse[h], 6) for h in r.horizons_s} for r in results
+        r.predictor: {horizon_key(h): json_value(v) for h, v in r.nrmse.items()} for r in results
     }
 
 
 def league_table(results: Sequence[EvalResult], title: str = '') -> str:
-    """Fixed-width table: rows predictors, columns horizons (NRMSE), plus µs/sample."""
-    if not results:
-        return ''
-    hs = results[0].horizons_s
-    name_w = max(12, *(len(r.predictor) for r in results))
-    head = (
-        f'{"predictor":<{name_w}}'
-        + ''.join(f'{horizon_key(h) + " s":>9}' for h in hs)
-        + f'{"us/smp":>9}'
-    )
-    lines = [title] if title else []
-    lines += [head, '-' * len(head)]
-    for r in results:
-        lines.append(
-            f'{r.predictor:<{name_w}}'
-            + ''.join(f'{r.nrmse[h]:9.3f}' for h in hs)
-            + f'{r.cost_us:9.1f}'
-        )
-    return '\n'.join(lines)
+    """Fixed-width table: rows predictors in the given order, columns horizons (NRMSE), µs/sample."""
+    scores = [r.score for r in results]
+    return _league_table(scores, title, label='predictor', columns=(COST_COLUMN,))
 
 
 def plot_results(

@@ -20,13 +20,13 @@ from rclpy.node import Node
 from rclpy.serialization import serialize_message
 
 from wave_bringup.bag.errors import BagError
-from wave_bringup.bag.replay_predict import (
+from wave_bringup.bag.writer import BagWriter
+from wave_bringup.replay_predict import (
     league_table,
     replay_predict,
     replay_predict_main,
     results_json,
 )
-from wave_bringup.bag.writer import BagWriter
 from wavecomp_common.contract import DATA_QOS
 from wavecomp_common.pose import quat_from_rpy
 from wavecomp_common.time_utils import ns_to_stamp
@@ -163,8 +163,8 @@ def test_errors(run_bag: Path, tmp_path: Path) -> None:
 def test_path_parser_matches_rclpy() -> None:
     from rclpy.serialization import deserialize_message
 
-    from wave_bringup.bag.replay_predict import path_arrays, path_stamp_ns
     from wave_bringup.bag.samples import Sample, cdr, sample_message
+    from wave_bringup.replay_predict import path_arrays, path_stamp_ns
 
     for frame, n in (('world', 61), ('', 3), ('a_longer_frame_name', 0)):
         msg = sample_message('nav_msgs/msg/Path', np.random.default_rng(n), 123_456_789_012, n)
