@@ -13,7 +13,7 @@ For each predictor in turn, on a private ROS domain:
    tick (for predictors that read it: the oracle), then the input, then wait for the
    /deck/pose_predicted Path stamped with it (a missing answer within ``--timeout`` is a miss);
 3. the forecasts ``poses[i]`` (stamped ``t + i·dt``) at each horizon are scored against the
-   recorded /deck/pose_true (linear interpolation at ``t + h``) after the first
+   recorded /deck/pose_true (its cubic spline at ``t + h``, nothing inside a gap) after the first
    ``warmup_fraction`` of the inputs: ``NRMSE(h) = RMSE / std(truth)`` per heave, roll, pitch
    (:mod:`wave_predictor.scoring`, as ``wavecomp predict-eval``).
 
@@ -407,7 +407,7 @@ def score(
     t_warm = data.stamps_ns[min(int(warmup_fraction * n_in), n_in - 1)] / 1e9 if n_in else math.inf
     scored = t >= t_warm
     tq = t[scored, None] + np.asarray(horizons_s, dtype=float)[None, :]
-    truth = truth_at(data.truth_t_s, data.truth_hrp, tq, linear=True)
+    truth = truth_at(data.truth_t_s, data.truth_hrp, tq)
     return score_forecasts(name, horizons_s, DOFS, pred[scored], truth, **run)
 
 

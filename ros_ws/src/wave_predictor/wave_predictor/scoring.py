@@ -113,7 +113,7 @@ def clean_series(t_ns: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return t_ns[keep] / 1e9, y[keep]
 
 
-def truth_at(t_s: np.ndarray, y: np.ndarray, tq: Any, *, linear: bool = False) -> np.ndarray:
+def truth_at(t_s: np.ndarray, y: np.ndarray, tq: Any) -> np.ndarray:
     """Truth ``y`` (n,) or (n, c) sampled at ``t_s`` (increasing), evaluated at times ``tq``.
 
     The not-a-knot cubic spline through the samples; nan outside ``[t_s[0], t_s[-1]]``, inside a
@@ -121,15 +121,6 @@ def truth_at(t_s: np.ndarray, y: np.ndarray, tq: Any, *, linear: bool = False) -
     samples. Returns ``tq.shape + y.shape[1:]``.
     """
     tq = np.asarray(tq, dtype=float)
-    if linear:  # replay-predict's variant: no gap rule
-        if t_s.size < 2:
-            return np.full(tq.shape + y.shape[1:], np.nan)
-        cols = y.reshape(t_s.size, -1).T
-        out = np.stack([np.interp(tq, t_s, c) for c in cols], axis=-1).reshape(
-            tq.shape + y.shape[1:]
-        )
-        out[(tq < t_s[0]) | (tq > t_s[-1])] = np.nan
-        return out
     if t_s.size < 4:
         return np.full(tq.shape + y.shape[1:], np.nan)
     out = make_interp_spline(t_s, y, k=3)(np.clip(tq, t_s[0], t_s[-1]))
