@@ -56,6 +56,7 @@ from rclpy.parameter import Parameter
 
 from hinf_filter.design import HinfConfig, design, filter_delay_s
 from hinf_filter.filter import HinfFilterBank
+from hinf_filter.node_config import HinfNodeConfig
 from wavecomp_common.config import param, validate
 from wavecomp_common.contract import (
     DECK_POSE_FILTERED,
@@ -73,53 +74,6 @@ from wavecomp_common.time_utils import NS, stamp_to_ns
 from wavecomp_common.transport import QosWatch
 
 DESIGN_PREFIX = 'design.'
-
-
-@dataclass(frozen=True)
-class HinfNodeConfig:
-    """Node-level switches of the filter node (not part of the design)."""
-
-    bypass: bool = param(False, doc='publish the measurement unfiltered (experiments)')
-    gap_reset_s: float = param(
-        0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises'
-    )
-    frozen_after_s: float = param(
-        0.2,
-        0.0,
-        60.0,
-        's',
-        'a measurement unchanged (bit for bit) for this long is a frozen sensor (0 = off)',
-    )
-    max_abs_position_m: float = param(
-        20.0,
-        1.0,
-        1000.0,
-        'm',
-        'plausibility bound of the input deck pose: |x|, |y| or |z| above it is refused '
-        "(out_of_range) and not taken as that stamp's sample; 20 m is twice the largest heave "
-        'travel a wave platform may be given (10 m) and far below a rogue value',
-    )
-    max_abs_angle_rad: float = param(
-        0.8,
-        0.05,
-        3.2,
-        'rad',
-        'plausibility bound of the input deck pose: |roll| or |pitch| above it is refused '
-        '(out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the wave '
-        "platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
-    )
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-    def out_of_range(self, v6: np.ndarray) -> str:
-        """Why pose vector ``v6`` [x, y, z, roll, pitch, yaw] is implausible ('' = plausible)."""
-        pos, ang = np.abs(v6[:3]), np.abs(v6[3:5])
-        if np.any(pos > self.max_abs_position_m):
-            return f'position {v6[:3].tolist()} m beyond +-{self.max_abs_position_m} m'
-        if np.any(ang > self.max_abs_angle_rad):
-            return f'roll, pitch {v6[3:5].tolist()} rad beyond +-{self.max_abs_angle_rad} rad'
-        return ''
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,7 @@ from wavecomp_common.contract import (
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.filter_delay import DelayChange, parse_status, scheduled_delay_s
 from wavecomp_common.node_main import run_node
+from wavecomp_common.pose_bounds import PoseBounds
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import ns_to_s, ns_to_stamp, s_to_ns, stamp_to_ns
 from wavecomp_common.transport import QosWatch
@@ -75,8 +76,8 @@ _WINDOW = 3
 
 
 @dataclass(frozen=True)
-class NodeConfig:
-    """Node-level parameters (no prefix)."""
+class NodeConfig(PoseBounds):
+    """Node-level parameters (no prefix); the forecast plausibility bounds of every chain node."""
 
     control_dt_s: float = param(0.02, 0.001, 1.0, 's', 'control period: one command per tick')
     diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'period of /diagnostics (node clock)')
@@ -87,29 +88,11 @@ class NodeConfig:
         's',
         'stamp period of the FK check of /stewart/joint_states (0 = every message)',
     )
-    max_abs_position_m: float = param(
-        20.0,
-        1.0,
-        1000.0,
-        'm',
-        'plausibility bound of the forecast deck poses: |x|, |y| or |z| above it in any pose '
-        "refuses the Path (out_of_range) unanswered; 20 m is twice the largest heave travel a "
-        'wave platform may be given (10 m) and far below a rogue value',
-    )
-    max_abs_angle_rad: float = param(
-        0.8,
-        0.05,
-        3.2,
-        'rad',
-        'plausibility bound of the forecast deck poses: |roll| or |pitch| above it refuses the '
-        'Path (out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the '
-        "wave platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
-    )
 
     def __post_init__(self) -> None:
         validate(self)
 
-    def out_of_range(self, raw: np.ndarray) -> str:
+    def path_out_of_range(self, raw: np.ndarray) -> str:
         """Why poses ``raw`` (N, 7) [x y z qx qy qz qw] (finite, non-zero quaternions) are
         implausible ('' = all plausible); roll and pitch as :func:`wavecomp_common.pose.rpy_from_quat`."""
         pos = np.abs(raw[:, :3])
@@ -217,7 +200,7 @@ class StewartControllerNode(Node):
             stamps[i] = stamp_to_ns(ps.header.stamp)
         if not np.all(np.isfinite(raw)) or np.any(np.linalg.norm(raw[:, 3:], axis=1) < 1e-9):
             return ('non_finite', 'non-finite position or invalid quaternion', *empty)
-        implausible = self.node_cfg.out_of_range(raw)
+        implausible = self.node_cfg.path_out_of_range(raw)
         if implausible:
             return (REJECT_OUT_OF_RANGE, implausible, *empty)
         if n > 1 and np.any(np.diff(stamps) <= 0):

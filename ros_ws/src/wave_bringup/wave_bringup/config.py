@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from hinf_filter.design import HinfConfig
+from hinf_filter.node_config import HinfNodeConfig
 from stewart_controller.compensation import ControllerConfig
 from stewart_controller.geometry import StewartGeometry
 from wave_bringup.landing import LandingLimits
@@ -29,8 +30,10 @@ from wave_predictor.ar import ArConfig, ArShortConfig
 from wave_predictor.fft_kalman import FftKalmanConfig
 from wave_predictor.oracle import OracleConfig
 from wave_predictor.persistence import PersistenceConfig
+from wave_predictor.registry import PredictorSettings
 from wave_sim.actuator import ActuatorConfig
 from wave_sim.faults import FaultConfig
+from wave_sim.run_config import SimRunConfig
 from wave_sim.sea import SeaConfig
 from wave_sim.sensor import SensorConfig
 from wave_sim.ship import ShipConfig
@@ -54,35 +57,17 @@ class ExperimentError(ConfigError):
 
 
 @dataclass(frozen=True)
-class RunConfig:
-    """How the run is executed and scored."""
+class RunConfig(SimRunConfig):
+    """How the run is executed and scored: the simulator's run settings (wave_sim.run_config,
+    passed on as ``sim.<key>``) plus the orchestrator's own."""
 
-    duration_s: float = param(120.0, 1.0, 86400.0, 's', 'sim time to run after start')
-    seed: int = param(1, 0, 2**31 - 1, '', 'seed of every random generator in the run')
-    mode: str = param('lockstep', choices=('lockstep', 'realtime'), doc='time model (DESIGN.md §5)')
-    control_rate_hz: float = param(50.0, 1.0, 500.0, 'Hz', 'sensor and leg-command tick rate')
     warmup_s: float = param(20.0, 0.0, 3600.0, 's', 'convergence time excluded from the metrics')
-    deadline_timeout_s: float = param(
-        2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command'
-    )
-    first_tick_timeout_s: float = param(
-        10.0,
-        0.001,
-        600.0,
-        's',
-        'lockstep: wall time to wait for the command of tick 0 (first callbacks are slow)',
-    )
     qos_reliability: str = param(
         'reliable',
         choices=('reliable', 'best_effort'),
         doc='QoS reliability of every data topic (the recorder adapts to it)',
     )
     predictor: str = param('ar_short', choices=PREDICTOR_NAMES, doc='predictor executable to run')
-    scenario: str = param(
-        'sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step"
-    )
-    step_height_m: float = param(0.5, -1.5, 1.5, 'm', 'step scenario: heave step height')
-    step_time_s: float = param(5.0, 0.0, 3600.0, 's', 'step scenario: step time')
     record: bool = param(True, doc='record every topic to an MCAP bag')
     report: bool = param(True, doc='render the HTML report at the end of the run')
     startup_timeout_s: float = param(60.0, 1.0, 600.0, 's', 'wall time for the graph to come up')
@@ -135,27 +120,16 @@ class RunConfig:
 
 
 @dataclass(frozen=True)
-class FilterSection:
-    """H-infinity filter node settings: the design plus node-level switches."""
+class FilterSection(HinfNodeConfig):
+    """H-infinity filter: the node's own switches (hinf_filter.node_config, passed on
+    unprefixed), the design (passed on as ``design.<key>``), and what only the orchestrator uses.
 
-    # Issue 13: the default is the paper's chain, filter in. The 'lines' design (broad wave model at
-    # the measured omega0, notches at the interference lines, DC passed) is within ~1 % of a pure
-    # ~20 ms delay over the wave band, and that delay is in the controller's lead time.
-    # bypass=true (forward the measurement unfiltered) stays as an ablation.
-    bypass: bool = param(
-        False,
-        doc='forward the measurement unfiltered (ablation; false = the paper chain with the H-infinity filter)',
-    )
-    gap_reset_s: float = param(
-        0.5, 0.01, 60.0, 's', 'input gap after which the filter re-initialises'
-    )
-    frozen_after_s: float = param(
-        0.2,
-        0.0,
-        60.0,
-        's',
-        'a measurement unchanged (bit for bit) this long is a frozen sensor: rejected (0 = off)',
-    )
+    Issue 13: the default is the paper's chain, filter in (bypass false): the 'lines' design
+    (broad wave model at the measured omega0, notches at the interference lines, DC passed) is
+    within ~1 % of a pure ~20 ms delay over the wave band, and that delay is in the controller's
+    lead time. bypass true (forward the measurement unfiltered) stays as an ablation.
+    """
+
     omega0_from_sea: bool = param(
         False,
         doc="start design.omega0_rad_s at the simulator's own deck-spectrum peak "
@@ -166,34 +140,10 @@ class FilterSection:
 
 
 @dataclass(frozen=True)
-class PredictorSection:
-    """Predictor node settings shared by every predictor, plus each predictor's own section."""
+class PredictorSection(PredictorSettings):
+    """Predictor: the settings every predictor node shares (wave_predictor.registry, passed on
+    unprefixed), plus each predictor's own section (the chosen one passed on unprefixed)."""
 
-    horizon_s: float = param(1.0, 0.05, 30.0, 's', 'forecast horizon of the published Path')
-    path_dt_s: float = param(
-        0.05,
-        0.001,
-        1.0,
-        's',
-        'time step between the Path poses (linear interpolation between them)',
-    )
-    gap_reset_s: float = param(
-        0.5, 0.01, 60.0, 's', 'input gap after which the predictor re-initialises'
-    )
-    coast_limit_s: float = param(
-        1.0,
-        0.0,
-        60.0,
-        's',
-        'on invalid input, forecast open-loop from the model this long, then no forecast (controller holds)',
-    )
-    fusion_alpha: float = param(
-        0.3,
-        0.01,
-        1.0,
-        '',
-        'forecast fusion: weight of the newest forecast of each future instant (1 = off)',
-    )
     fft_kalman: FftKalmanConfig = section(FftKalmanConfig)
     ar: ArConfig = section(ArConfig)
     ar_short: ArShortConfig = section(ArShortConfig)

@@ -16,9 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from hinf_filter.design import filter_delay_s
+from hinf_filter.node_config import HinfNodeConfig
 from wave_bringup.config import ExperimentConfig, config_hash
+from wave_predictor.registry import PredictorSettings
+from wave_sim.run_config import SimRunConfig
 from wave_sim.ship import DeckMotionModel
-from wavecomp_common.config import flatten
+from wavecomp_common.config import flatten, flatten_fields
 from wavecomp_common.spin import spin_until
 
 #: every predictor runs from one module; ``--predictor NAME`` picks it (same node name, same topics).
@@ -85,18 +88,10 @@ def node_specs(
 ) -> list[NodeSpec]:
     """Nodes in start order (recorder first, simulator last). Stop in reverse order of data flow."""
     dt = 1.0 / cfg.run.control_rate_hz
-    sim_params: dict[str, Any] = {
-        'sim.mode': cfg.run.mode,
-        'sim.control_rate_hz': cfg.run.control_rate_hz,
-        'sim.duration_s': cfg.run.duration_s,
-        'sim.seed': cfg.run.seed,
-        'sim.deadline_timeout_s': cfg.run.deadline_timeout_s,
-        'sim.first_tick_timeout_s': cfg.run.first_tick_timeout_s,
-        'sim.start_min_readers': 1 + int(cfg.run.record),  # the filter (+ the recorder)
-        'sim.scenario': cfg.run.scenario,
-        'sim.step_height_m': cfg.run.step_height_m,
-        'sim.step_time_s': cfg.run.step_time_s,
-    }
+    # each node's parameters: its config section's fields (one declaration, issue 17), plus what
+    # only the orchestrator knows (the control period, lead-time parts, omega0, start readers)
+    sim_params: dict[str, Any] = flatten_fields(cfg.run, SimRunConfig, 'sim.')
+    sim_params['sim.start_min_readers'] = 1 + int(cfg.run.record)  # the filter (+ the recorder)
     for name in (
         'sea',
         'ship',
@@ -109,11 +104,7 @@ def node_specs(
     ):
         sim_params.update(flatten(getattr(cfg, name), name + '.'))
 
-    filt = {
-        'bypass': cfg.filter.bypass,
-        'gap_reset_s': cfg.filter.gap_reset_s,
-        'frozen_after_s': cfg.filter.frozen_after_s,
-    }
+    filt = flatten_fields(cfg.filter, HinfNodeConfig)
     filt.update(flatten(filter_design(cfg), 'design.'))
     if cfg.faults.transport_active:  # issue 9: transport faults on the filter's output
         from wave_sim.faults import fault_times
@@ -129,14 +120,7 @@ def node_specs(
             }
         )
 
-    pred = {
-        'horizon_s': cfg.predictor.horizon_s,
-        'path_dt_s': cfg.predictor.path_dt_s,
-        'gap_reset_s': cfg.predictor.gap_reset_s,
-        'coast_limit_s': cfg.predictor.coast_limit_s,
-        'fusion_alpha': cfg.predictor.fusion_alpha,
-        'sample_dt_s': dt,
-    }
+    pred = {**flatten_fields(cfg.predictor, PredictorSettings), 'sample_dt_s': dt}
     pred.update(predictor_params(cfg))
     pred.update(band_limits(cfg))
 
@@ -144,19 +128,12 @@ def node_specs(
     ctrl_cfg.update({f'controller.{k}': v for k, v in lead_time_parts(cfg).items()})
     ctrl = {'control_dt_s': dt, **ctrl_cfg, **flatten(cfg.geometry, 'geometry.')}
 
-    # issue 20: the chain's deck-pose plausibility bounds, each node's own default (one source)
-    from hinf_filter.hinf_filter_node import HinfNodeConfig
+    # issue 20: the controller's forecast plausibility bounds are node settings (its own default)
     from stewart_controller.stewart_controller_node import NodeConfig as ControllerNodeConfig
-    from wave_predictor.registry import PredictorNodeConfig
 
-    for params, node_cfg in (
-        (filt, HinfNodeConfig()),
-        (pred, PredictorNodeConfig()),
-        (ctrl, ControllerNodeConfig()),
-    ):
-        params.update(
-            {k: getattr(node_cfg, k) for k in ('max_abs_position_m', 'max_abs_angle_rad')}
-        )
+    ctrl.update(
+        {k: getattr(ControllerNodeConfig(), k) for k in ('max_abs_position_m', 'max_abs_angle_rad')}
+    )
 
     qos = {'qos_reliability': cfg.run.qos_reliability}
     for params in (sim_params, filt, pred, ctrl):

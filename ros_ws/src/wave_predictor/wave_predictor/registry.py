@@ -6,8 +6,6 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
 from wave_predictor.base import Predictor
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
@@ -20,36 +18,35 @@ from wave_predictor.oracle import (
 )
 from wave_predictor.persistence import PersistenceConfig, PersistencePredictor
 from wavecomp_common.config import ConfigError, flatten, from_mapping, param, validate
+from wavecomp_common.pose_bounds import PoseBounds
 
 #: Paths longer than this are refused at configuration (the controller rejects > 100 000 poses).
 MAX_PATH_POSES = 100_000
 
 
 @dataclasses.dataclass(frozen=True)
-class PredictorNodeConfig:
-    """Parameters common to every predictor node."""
+class PredictorSettings(PoseBounds):
+    """Settings common to every predictor node: ``ExperimentConfig.predictor`` (wave_bringup's
+    PredictorSection) inherits them, so each has one declaration and one default (issue 17)."""
 
-    horizon_s: float = param(
-        1.0, 0.0, 60.0, 's', 'last pose of the Path is this far ahead of the input stamp'
-    )
+    horizon_s: float = param(1.0, 0.05, 30.0, 's', 'forecast horizon of the published Path')
     path_dt_s: float = param(
-        0.05, 0.001, 5.0, 's', 'time step between Path poses (the graph runs with this)'
-    )
-    sample_dt_s: float = param(
-        0.02, 0.0001, 10.0, 's', 'nominal input period (sizes buffers and Kalman gains)'
+        0.05,
+        0.001,
+        1.0,
+        's',
+        'time step between the Path poses (linear interpolation between them)',
     )
     gap_reset_s: float = param(
-        0.5, 0.001, 3600.0, 's', 'input gap after which the predictor re-initialises'
+        0.5, 0.01, 60.0, 's', 'input gap after which the predictor re-initialises'
     )
     coast_limit_s: float = param(
         1.0,
         0.0,
         60.0,
         's',
-        'on invalid input, forecast open-loop from the model this long, then publish empty Paths',
-    )
-    diagnostics_period_s: float = param(
-        1.0, 0.05, 60.0, 's', 'node-clock (sim-time) period of /diagnostics'
+        'on invalid input, forecast open-loop from the model this long, then publish empty '
+        'Paths (the controller holds)',
     )
     fusion_alpha: float = param(
         0.3,
@@ -59,31 +56,13 @@ class PredictorNodeConfig:
         'forecast fusion: weight of the newest forecast of each future instant '
         '(1 = off; wave_predictor.fusion)',
     )
-    max_abs_position_m: float = param(
-        20.0,
-        1.0,
-        1000.0,
-        'm',
-        'plausibility bound of the input deck pose: |x|, |y| or |z| above it is refused '
-        "(out_of_range) and not taken as that stamp's sample; 20 m is twice the largest heave "
-        'travel a wave platform may be given (10 m) and far below a rogue value',
-    )
-    max_abs_angle_rad: float = param(
-        0.8,
-        0.05,
-        3.2,
-        'rad',
-        'plausibility bound of the input deck pose: |roll| or |pitch| above it is refused '
-        '(out_of_range; yaw, a heading, is not bounded); 0.8 rad (46 deg) is over twice the wave '
-        "platform's default 20 deg travel: raise it with wave_platform.angle_max_deg above 45 deg",
-    )
 
     def __post_init__(self) -> None:
         validate(self)
         if self.n_poses > MAX_PATH_POSES:
             msg = (
-                f'horizon_s / path_dt_s = {self.horizon_s} / {self.path_dt_s} gives {self.n_poses} poses; '
-                f'at most {MAX_PATH_POSES} allowed'
+                f'horizon_s / path_dt_s = {self.horizon_s} / {self.path_dt_s} gives '
+                f'{self.n_poses} poses; at most {MAX_PATH_POSES} allowed'
             )
             raise ConfigError(msg)
 
@@ -92,14 +71,17 @@ class PredictorNodeConfig:
         """Poses per Path: round(horizon_s / path_dt_s) + 1."""
         return int(round(self.horizon_s / self.path_dt_s)) + 1
 
-    def out_of_range(self, v6: np.ndarray) -> str:
-        """Why pose vector ``v6`` [x, y, z, roll, pitch, yaw] is implausible ('' = plausible)."""
-        pos, ang = np.abs(v6[:3]), np.abs(v6[3:5])
-        if np.any(pos > self.max_abs_position_m):
-            return f'position {v6[:3].tolist()} m beyond +-{self.max_abs_position_m} m'
-        if np.any(ang > self.max_abs_angle_rad):
-            return f'roll, pitch {v6[3:5].tolist()} rad beyond +-{self.max_abs_angle_rad} rad'
-        return ''
+
+@dataclasses.dataclass(frozen=True)
+class PredictorNodeConfig(PredictorSettings):
+    """Parameters of a predictor node: the shared settings plus what only the node has."""
+
+    sample_dt_s: float = param(
+        0.02, 0.0001, 10.0, 's', 'nominal input period (sizes buffers and Kalman gains)'
+    )
+    diagnostics_period_s: float = param(
+        1.0, 0.05, 60.0, 's', 'node-clock (sim-time) period of /diagnostics'
+    )
 
 
 @dataclasses.dataclass(frozen=True)

@@ -30,7 +30,6 @@ lead time uses these applied values (``wave_bringup.graph.lead_time_parts``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
@@ -45,73 +44,19 @@ from stewart_controller.kinematics import inverse_kinematics
 from wave_sim.actuator import ActuatorConfig, LegActuators, command_violation
 from wave_sim.faults import FaultConfig, SensorFaults
 from wave_sim.latency import LatencyHistogram
+from wave_sim.run_config import SimConfig, SimError, SimRunConfig  # noqa: F401 - re-exported
 from wave_sim.sea import SeaConfig
 from wave_sim.sensor import MotionSensor, SensorConfig
 from wave_sim.ship import DeckMotionModel, ShipConfig
 from wave_sim.wave_platform import HeaveStep, WavePlatformLimits, WavePlatformReference
 from wave_sim.world import SimWorld, WorldConfig
 from wavecomp_common import contract as c
-from wavecomp_common.config import ConfigError, param, validate
 from wavecomp_common.diagnostics import DiagnosticsPublisher, Rejections
 from wavecomp_common.node_main import run_node
 from wavecomp_common.pose import quat_from_rpy, rpy_from_quat
 from wavecomp_common.ros_params import declare_config
 from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
 from wavecomp_common.transport import QosWatch
-
-
-class SimError(ConfigError):
-    """Invalid simulation run settings."""
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """Run settings of the simulator node."""
-
-    mode: str = param('lockstep', choices=('lockstep', 'realtime'), doc='time model (DESIGN.md §5)')
-    control_rate_hz: float = param(50.0, 1.0, 500.0, 'Hz', 'sensor/command tick rate')
-    duration_s: float = param(120.0, 0.0, 86400.0, 's', 'sim time to run (0 = until stopped)')
-    seed: int = param(
-        1, 0, 2**31 - 1, '', 'seed of the sea, the sensor noise and everything random'
-    )
-    deadline_timeout_s: float = param(
-        2.0, 0.001, 60.0, 's', 'lockstep: wall time to wait for a command'
-    )
-    start_min_readers: int = param(
-        0,
-        0,
-        100,
-        '',
-        'lockstep: ~/start is refused until /deck/pose_measured has this many matched '
-        'readers and /stewart/leg_command a matched writer (0 = no check)',
-    )
-    first_tick_timeout_s: float = param(
-        10.0,
-        0.001,
-        600.0,
-        's',
-        'lockstep: wall time to wait for the command of tick 0 (every node\'s first '
-        'callbacks are slow; at least deadline_timeout_s)',
-    )
-    autostart: bool = param(False, doc='start ticking at once instead of waiting for ~/start')
-    scenario: str = param(
-        'sea', choices=('sea', 'step'), doc="'step' = the paper's Fig. 10 heave step test"
-    )
-    step_height_m: float = param(
-        0.5, -1.5, 1.5, 'm', 'step scenario: heave step of the wave platform'
-    )
-    step_time_s: float = param(5.0, 0.0, 3600.0, 's', 'step scenario: time of the step')
-    diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'sim-time period of /diagnostics')
-
-    def __post_init__(self) -> None:
-        try:
-            validate(self)
-        except ConfigError as exc:
-            raise SimError(str(exc)) from None
-
-    @property
-    def control_dt_ns(self) -> int:
-        return int(round(NS / self.control_rate_hz))
 
 
 class WaveSimNode(Node):

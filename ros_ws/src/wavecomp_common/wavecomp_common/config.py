@@ -221,6 +221,15 @@ def flatten(obj: Any, prefix: str = '') -> dict[str, Any]:
     return out
 
 
+def flatten_fields(obj: Any, cls: type, prefix: str = '') -> dict[str, Any]:
+    """:func:`flatten` of only the fields ``cls`` declares (``obj`` is a ``cls`` or a subclass):
+    a node's share of a config section that adds the orchestrator's own keys."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {
+        k: v for k, v in flatten(obj, prefix).items() if k[len(prefix) :].split('.', 1)[0] in names
+    }
+
+
 def annotated_yaml(obj: Any, header: str = '') -> str:
     """YAML of a nested config with a comment per key: its doc, unit and allowed range."""
     import yaml
