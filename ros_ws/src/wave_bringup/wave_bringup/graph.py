@@ -290,6 +290,11 @@ def missing_links(
     return out
 
 
+#: wall time the graph must stay complete before the first tick [s] (DDS matching: endpoints
+#: appear in the graph a few ms before their writer/reader pairs have matched, and a tick
+#: published in between is lost). The orchestrator and the in-process graph both wait this long.
+SETTLE_S = 1.0
+
 STOP_ORDER = ('wave_sim', 'hinf_filter', 'predictor', 'stewart_controller', 'recorder')
 
 
@@ -346,8 +351,6 @@ class InProcessGraph:
         sim = self.nodes['wave_sim']
         t0 = time.monotonic()
         # let discovery match every publisher/subscriber pair before the first tick
-        from wave_bringup.orchestrator import SETTLE_S
-
         self._spin_until(self._matched, 30.0)
         end = time.monotonic() + SETTLE_S
         self._spin_until(lambda: time.monotonic() > end, None)

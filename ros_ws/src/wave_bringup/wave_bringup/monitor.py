@@ -13,6 +13,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from wave_bringup.graph import missing_links
 from wavecomp_common.contract import DIAG_QOS
 from wavecomp_common.spin import spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
@@ -115,8 +116,6 @@ class GraphMonitor:
 
     def missing(self, cfg: Any, names: set[str]) -> list[str]:
         """What is not up yet: absent nodes, unmatched subscriptions, the start service."""
-        from wave_bringup.graph import missing_links
-
         out = missing_links(self.node, cfg, names, self.recorder_matched)
         if not out and not self._start.service_is_ready():
             out.append('service /wave_sim/start')

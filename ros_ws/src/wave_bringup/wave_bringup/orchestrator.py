@@ -43,6 +43,7 @@ import yaml
 from wave_bringup import stop as stop_request
 from wave_bringup.config import ExperimentConfig, config_dict, config_hash
 from wave_bringup.graph import (
+    SETTLE_S,
     STOP_ORDER,
     NodeSpec,
     expected_publishers,
@@ -53,8 +54,6 @@ from wavecomp_common.domain import DomainLease, lease_domain
 from wavecomp_common.node_main import PARENT_FD_ENV
 from wavecomp_common.ros_env import RMW, run_environment
 
-#: wall time the graph must stay complete before the first tick [s] (DDS matching, see _wait_graph)
-SETTLE_S = 1.0
 #: wall period of the usage.csv samples (CPU, RSS per node) [s]
 USAGE_PERIOD_S = 10.0
 #: nodes that may be restarted (run.restart_dead_nodes): they hold no state the plant depends on
