@@ -261,11 +261,13 @@ def test_sensor_fault_run_completes_within_limits_and_recovers(name: str, baseli
     st = m['sim_stats']
     diag = _last_diag(run_dir)
     filt, pred, ctrl = diag['/hinf_filter'], diag['/wave_predictor'], diag['/stewart_controller']
-    rej = {k: int(v) for k, v in filt.items() if k.startswith('rejected.')}
+    rej = {
+        k: int(v) for k, v in filt.items() if k.startswith('rejected_') and k != 'rejected_total'
+    }
     recovery = math.nan
     if name == 'nan_inf_burst':
         assert st['fault_nonfinite'] == 15
-        assert rej.get('rejected.nan', 0) + rej.get('rejected.inf', 0) == 15
+        assert rej.get('rejected_nan', 0) + rej.get('rejected_inf', 0) == 15
         assert (
             int(filt['invalid_outputs']) == 15
         )  # each rejected tick answered with an all-NaN sample
@@ -275,7 +277,7 @@ def test_sensor_fault_run_completes_within_limits_and_recovers(name: str, baseli
         assert m['deadline_misses'] == 0 and counts['/stewart/leg_command'] == TICKS
     elif name == 'dup_out_of_order_stamps':
         assert st['fault_duplicate'] == 5 and st['fault_out_of_order'] == 5
-        assert rej == {'rejected.duplicate': 5, 'rejected.out_of_order': 5}
+        assert rej == {'rejected_duplicate': 5, 'rejected_out_of_order': 5}
         assert m['deadline_misses'] == 0 and counts['/stewart/leg_command'] == TICKS
         assert (
             int(pred['rejected_total']) == 0 and int(ctrl['rejections']) == 0
@@ -304,7 +306,7 @@ def test_sensor_fault_run_completes_within_limits_and_recovers(name: str, baseli
         n_acc = int(round(cfg.filter.frozen_after_s * RATE_HZ))
         n_coast = int(round(cfg.predictor.coast_limit_s * RATE_HZ))
         assert st['fault_frozen'] == 150
-        assert rej == {'rejected.frozen': 150 - n_acc}, rej
+        assert rej == {'rejected_frozen': 150 - n_acc}, rej
         assert int(filt['frozen_episodes']) == 1 and filt['sensor_frozen'] == 'False'
         assert (
             int(filt['gap_resets']) == 1 and int(pred['gap_resets']) == 1

@@ -304,8 +304,7 @@ class HinfFilterNode(Node):
             'redesigns': st.redesigns,
             'delay_changes_announced': self.delay_announced,
         }
-        for reason, n in sorted(self.rejections.counts.items()):
-            vals[f'rejected.{reason}'] = n
+        vals.update(self.rejections.diagnostic_values())
         if self.fault.duration_s > 0:
             vals['fault_dropped_outputs'] = self.fault_dropped
             vals['fault_delayed_callbacks'] = self.fault_delayed

@@ -211,7 +211,7 @@ def test_an_implausible_pose_is_refused_and_the_real_sample_with_its_stamp_is_fi
         np.testing.assert_allclose(pose_to_vector(h.out[-1].pose)[[2, 3, 4]], exp, atol=1e-9)
     assert h.node.accepted == 10 and len(h.out) == 10 and h.node.invalid_outputs == 0
     assert dict(h.node.rejections.counts) == {'out_of_range': 1}
-    assert h.node.diagnostics_values()['rejected.out_of_range'] == 1
+    assert h.node.diagnostics_values()['rejected_out_of_range'] == 1
 
 
 def test_the_plausibility_bounds_are_parameters_with_ranges(
@@ -328,11 +328,11 @@ def test_diagnostics_carry_counts_gamma_delay_and_omega0(harness: Callable[..., 
         'omega0_rad_s.roll',
         'omega0_rad_s.pitch',
         'accepted',
-        'rejected.out_of_order',
+        'rejected_out_of_order',
     ):
         assert key in kv, key
     assert float(kv['gamma']) == pytest.approx(1.5 * float(kv['gamma_min']), rel=1e-5)
-    assert kv['rejected.out_of_order'] == '1' and st.level == bytes([1])
+    assert kv['rejected_out_of_order'] == '1' and st.level == bytes([1])
 
 
 @pytest.mark.parametrize(

@@ -386,8 +386,7 @@ class StewartControllerNode(Node):
             values[f'controller_{key}'] = c[key]
         for key in sorted(k for k in c if k.startswith('limit_')):
             values[key] = c[key]
-        for reason, n in sorted(self.rejections.counts.items()):
-            values[f'rejected_{reason}'] = n
+        values.update(self.rejections.diagnostic_values())
         q = self._last_q_target
         values['cond_command'] = jacobian_condition(self.geom, q) if q is not None else math.nan
         for key, v in self._fk.items():

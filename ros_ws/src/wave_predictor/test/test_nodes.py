@@ -237,7 +237,7 @@ def test_an_implausible_pose_is_refused_and_the_filters_sample_with_its_stamp_is
         assert v0[3] == pytest.approx(real[1][0], abs=1e-9)
     assert h.node.accepted == 10 and len(h.out) == 10 and h.node.coasted == 0
     assert dict(h.node.rejections.counts) == {'out_of_range': 1}
-    assert h.node.diagnostics_values()['rejected.out_of_range'] == 1
+    assert h.node.diagnostics_values()['rejected_out_of_range'] == 1
 
 
 def test_bad_first_sample_is_answered_with_an_empty_path(harness: Callable[..., Harness]) -> None:
@@ -305,7 +305,7 @@ def test_diagnostics_report_rejections_health_and_frequencies(
     assert h.spin_until(
         lambda: any(
             {kv.key for kv in s.values}
-            >= {'healthy', 'rejected.out_of_order', 'frequencies_hz.heave'}
+            >= {'healthy', 'rejected_out_of_order', 'frequencies_hz.heave'}
             for d in h.diag
             for s in d.status
         ),

@@ -298,8 +298,7 @@ class PredictorNode(Node):
             'path_poses': self.cfg.n_poses,
             'cost_us_per_sample': f'{self._cost_us:.1f}',
         }
-        for reason, count in sorted(self.rejections.counts.items()):
-            vals[f'rejected.{reason}'] = count
+        vals.update(self.rejections.diagnostic_values())
         freqs = st.get('frequencies_hz')
         if freqs is not None:
             for name, fc in zip(DOF_NAMES, freqs):

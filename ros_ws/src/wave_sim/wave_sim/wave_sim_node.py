@@ -467,7 +467,7 @@ class WaveSimNode(Node):
         }
         out.update({f'leg_saturation_{k}': v for k, v in self.actuators.counts.items()})
         out.update({f'wave_platform_clip_{k}': v for k, v in self.platform_ref.counts.items()})
-        out.update({f'rejected_{k}': v for k, v in self.rejections.counts.items()})
+        out.update(self.rejections.diagnostic_values())
         if self.faults is not None:
             out['sensor_dropout_ticks'] = self.dropout_ticks
             out['dropout_commands_applied'] = self.dropout_commands

@@ -24,7 +24,7 @@ FRAME_PLATFORM = 'platform'
 LEG_NAMES = tuple(f'leg_{i}' for i in range(1, 7))
 
 #: Rejection reasons of the range checks (issue 20), counted by ``Rejections.reject`` and shown on
-#: /diagnostics as ``rejected.<reason>`` / ``rejected_<reason>`` like every other reason.
+#: /diagnostics as ``rejected_<reason>`` like every other reason (Rejections.diagnostic_values).
 #: wave_sim: a leg command outside the stroke, or faster than the leg speed limit.
 REJECT_OUT_OF_LIMITS = 'out_of_limits'
 #: the chain's nodes: a deck pose beyond the physical plausibility bounds of the node's config.

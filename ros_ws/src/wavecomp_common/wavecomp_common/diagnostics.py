@@ -51,6 +51,10 @@ class Rejections:
     def total(self) -> int:
         return sum(self.counts.values())
 
+    def diagnostic_values(self) -> dict[str, int]:
+        """``{'rejected_<reason>': count}``, sorted: the one key form every node publishes."""
+        return {f'rejected_{r}': n for r, n in sorted(self.counts.items())}
+
 
 class DiagnosticsPublisher:
     """Publishes one DiagnosticStatus for the node on /diagnostics."""
