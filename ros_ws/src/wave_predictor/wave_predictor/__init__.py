@@ -1,4 +1,10 @@
-"""Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR, oracle), and predictor nodes.
+"""Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR, oracle),
+forecast fusion, offline scoring, and the predictor nodes.
+
+May import: numpy, scipy, wavecomp_common (rclpy only in the node module). Imports nothing of
+wave_bringup; the oracle (and what mirrors it: registry, nodes, evaluate, bench) imports wave_sim's
+sea, ship and wave-platform models, since it reads the simulator's own future (issue 16 moves it
+beside the simulator).
 
 Importing the package sets ``OPENBLAS_NUM_THREADS=1`` (unless already set) before numpy loads:
 the predictors work on tiny matrices (DARE of 2N+1 ≤ 65 states), where BLAS threads only add

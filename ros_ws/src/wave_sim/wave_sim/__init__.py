@@ -1,2 +1,7 @@
 """PyBullet co-simulation of the sea, ship, 3-DOF wave platform and 6-DOF Stewart platform,
-with sensor and actuator models."""
+with sensor and actuator models, fault injection and the simulator node.
+
+May import: numpy, scipy, pybullet (lazily, world.py), wavecomp_common, stewart_controller (the
+platform's geometry and kinematics). Imports nothing of hinf_filter, wave_predictor or
+wave_bringup.
+"""
