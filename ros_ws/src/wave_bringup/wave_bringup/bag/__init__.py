@@ -1,4 +1,5 @@
-"""Rosbag2-compatible MCAP bags: write, read, recover, replay, and replay into predictors.
+"""Rosbag2-compatible MCAP bags: write, read, recover, replay (scoring predictors on a replay is
+wave_bringup.replay_predict).
 
 Bags are what Jazzy's ``ros2 bag record -s mcap`` writes (DESIGN.md §6); see docs/bags.md.
 """
@@ -19,7 +20,6 @@ from .reader import (
 )
 from .records import BagInfo, BagMessage, FileInfo, TopicInfo
 from .replay import ReplayStats, replay_bag, replay_main
-from .replay_predict import PredictorScore, replay_predict, replay_predict_main
 from .writer import BagWriter
 
 __all__ = [
@@ -28,7 +28,6 @@ __all__ = [
     'BagMessage',
     'BagWriter',
     'FileInfo',
-    'PredictorScore',
     'Recovery',
     'ReplayStats',
     'TopicInfo',
@@ -43,7 +42,5 @@ __all__ = [
     'recover_bag',
     'replay_bag',
     'replay_main',
-    'replay_predict',
-    'replay_predict_main',
     'type_hash',
 ]
