@@ -73,11 +73,23 @@ def bench_realtime(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
     }
 
 
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The options of ``wavecomp bench`` (and ``python -m wave_bringup.bench``)."""
+    p.add_argument('--duration', type=float, default=30.0, help='sim time per measurement [s]')
+    p.add_argument('--json', type=Path, default=Path('bench.json'), help='write the figures here')
+    p.add_argument('--skip-multiprocess', action='store_true')
+    p.add_argument('--skip-inprocess', action='store_true')
+    p.add_argument('--skip-realtime', action='store_true')
+    return p
+
+
 def main(args: argparse.Namespace | None = None) -> int:
     if args is None:
-        from wave_bringup.cli import build_parser
-
-        args = build_parser().parse_args(['bench', *sys.argv[1:]])
+        parser = argparse.ArgumentParser(
+            prog='python -m wave_bringup.bench',
+            description='Real-time factor of the graph (multi-process and in-process).',
+        )
+        args = add_arguments(parser).parse_args(sys.argv[1:])
     cfg = _with_run(load_config(), duration_s=args.duration, warmup_s=min(20.0, args.duration / 2))
     res: dict[str, Any] = {
         'duration_s': args.duration,
@@ -137,3 +149,7 @@ def format_bench(res: dict[str, Any]) -> str:
         for role, u in sorted(a['process_usage'].items()):
             rows.append(f"{role:<22}{u['cpu_s']:>10.2f}{u['peak_rss_mib']:>16.1f}")
     return '\n'.join(rows)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

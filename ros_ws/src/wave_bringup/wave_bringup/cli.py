@@ -319,13 +319,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.set_defaults(func=cmd_config)
 
+    from wave_bringup.bench import add_arguments as bench_arguments  # lazy, like the config
+
     b = sub.add_parser('bench', help='real-time factor of the graph (multi-process and in-process)')
-    b.add_argument('--duration', type=float, default=30.0, help='sim time per measurement [s]')
-    b.add_argument('--json', type=Path, default=Path('bench.json'), help='write the figures here')
-    b.add_argument('--skip-multiprocess', action='store_true')
-    b.add_argument('--skip-inprocess', action='store_true')
-    b.add_argument('--skip-realtime', action='store_true')
-    b.set_defaults(func=cmd_bench)
+    bench_arguments(b).set_defaults(func=cmd_bench)
 
     for name, (_m, _f, helptext) in DELEGATED.items():
         d = sub.add_parser(name, help=helptext, add_help=False)
