@@ -63,8 +63,8 @@ NODE_ONLY: dict[str, dict[str, str]] = {
     },
 }
 
-#: hinf_filter's transport-fault window (issue 9): supplied exactly when cfg.faults.transport_active,
-#: otherwise the node's default window (duration 0) is off
+#: the transport-fault window (issue 9) around hinf_filter: declared by wave_bringup.fault_wrap
+#: and supplied exactly when cfg.faults.transport_active; the production node has none
 FAULT_PREFIX = 'fault.'
 
 CASES: dict[str, dict[str, Any]] = {
@@ -155,12 +155,9 @@ def test_every_declared_parameter_is_supplied_and_nothing_else(
             )
             node_only = NODE_ONLY[spec.role]
             missing = declared - set(supplied) - RCLPY_BUILTIN - set(node_only)
-            if spec.role == 'hinf_filter' and not cfg.faults.transport_active:
-                window = {k for k in missing if k.startswith(FAULT_PREFIX)}
-                assert (
-                    node.get_parameter(FAULT_PREFIX + 'duration_s').value == 0.0
-                )  # the window is off
-                missing -= window
+            if spec.role == 'hinf_filter':  # the fault window is the wrapper's, never the node's
+                window = {k for k in declared if k.startswith(FAULT_PREFIX)}
+                assert bool(window) == cfg.faults.transport_active, sorted(window)
             assert not missing, (
                 f'{spec.role}: declared but not supplied by the graph: {sorted(missing)}'
             )

@@ -44,10 +44,7 @@ from __future__ import annotations
 
 import math
 import sys
-import time
-from dataclasses import dataclass
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -57,7 +54,6 @@ from rclpy.parameter import Parameter
 from hinf_filter.design import HinfConfig, design, filter_delay_s
 from hinf_filter.filter import HinfFilterBank
 from hinf_filter.node_config import HinfNodeConfig
-from wavecomp_common.config import param, validate
 from wavecomp_common.contract import (
     DECK_POSE_FILTERED,
     DECK_POSE_MEASURED,
@@ -76,24 +72,6 @@ from wavecomp_common.transport import QosWatch
 DESIGN_PREFIX = 'design.'
 
 
-@dataclass(frozen=True)
-class TransportFaultConfig:
-    """Injected transport faults on /deck/pose_filtered (issue 9; all off by default)."""
-
-    drop_probability: float = param(
-        0.0, 0.0, 1.0, '', 'probability an output inside the window is dropped'
-    )
-    delay_s: float = param(
-        0.0, 0.0, 10.0, 's', 'wall-time delay of each callback inside the window (slow node)'
-    )
-    start_s: float = param(0.0, 0.0, 86400.0, 's', 'window start (input stamp, sim time)')
-    duration_s: float = param(0.0, 0.0, 86400.0, 's', 'window length (0 = off)')
-    seed: int = param(0, 0, 2**32 - 1, '', 'seed of the drop decisions (np.random.default_rng)')
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
 class HinfFilterNode(Node):
     """Filters deck heave/roll/pitch with the H-infinity filter, one output per accepted input."""
 
@@ -101,10 +79,6 @@ class HinfFilterNode(Node):
         super().__init__('hinf_filter', **kwargs)
         self.node_cfg = declare_config(self, HinfNodeConfig)
         self.cfg = declare_config(self, HinfConfig, DESIGN_PREFIX)
-        self.fault = declare_config(self, TransportFaultConfig, 'fault.')
-        self._fault_rng = np.random.default_rng(self.fault.seed)
-        self.fault_dropped = 0
-        self.fault_delayed = 0
         self.bypass = self.node_cfg.bypass
         self.bank = HinfFilterBank(self.cfg, gap_reset_s=self.node_cfg.gap_reset_s)
         self.design = design(self.cfg)
@@ -240,16 +214,6 @@ class HinfFilterNode(Node):
         self._publish(out)
 
     def _publish(self, out: PoseStamped) -> None:
-        f = self.fault
-        if f.duration_s > 0:
-            t_s = stamp_to_ns(out.header.stamp) / NS
-            if f.start_s <= t_s < f.start_s + f.duration_s:
-                if f.delay_s > 0:
-                    self.fault_delayed += 1
-                    time.sleep(f.delay_s)
-                if f.drop_probability > 0 and float(self._fault_rng.uniform()) < f.drop_probability:
-                    self.fault_dropped += 1
-                    return
         self.pub.publish(out)
         self.published += 1
 
@@ -305,9 +269,6 @@ class HinfFilterNode(Node):
             'delay_changes_announced': self.delay_announced,
         }
         vals.update(self.rejections.diagnostic_values())
-        if self.fault.duration_s > 0:
-            vals['fault_dropped_outputs'] = self.fault_dropped
-            vals['fault_delayed_callbacks'] = self.fault_delayed
         for name, w, dl in zip(DOF_NAMES, w0, self.bank.delays_s):
             vals[f'omega0_rad_s.{name}'] = f'{w:.6f}'
             vals[f'delay_s.{name}'] = f'{dl:.6f}'
