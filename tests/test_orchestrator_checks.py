@@ -200,3 +200,63 @@ def test_a_node_that_died_of_a_full_disk_is_said_to_have() -> None:
     tail = '[recorder] cannot write the bag x.mcap: no space left on device (ENOSPC); recording …'
     assert _death_cause(tail) == ': no space left on device (ENOSPC)'
     assert _death_cause('[recorder] closed bag x.mcap') == ''
+
+
+def test_a_signal_ignored_at_start_stays_ignored() -> None:
+    """nohup (SIGHUP ignored) and background jobs of scripts (SIGINT ignored) keep their runs."""
+    import signal
+
+    before = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        with stop.stop_on_signals():
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            assert callable(signal.getsignal(signal.SIGTERM))  # the others are the stop
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, before)
+
+
+def test_params_files_keep_strings_strings(tmp_path: Path) -> None:
+    """A run id 'y' or '1e3' must reach the recorder as a string: rcl's YAML would read a plain
+    y as a bool and 1e3 as a double. Parameter names stay plain."""
+    import yaml
+
+    from wave_bringup.graph import NodeSpec
+    from wave_bringup.orchestrator import _params_file
+
+    spec = NodeSpec('recorder', 'recorder', 'm', 'main', {'bag_name': 'y', 'x.mode': 'lockstep'})
+    for value in ('y', 'n', 'on', '1e3', 'nan', '/tmp/a b'):
+        spec = NodeSpec(
+            'recorder', 'recorder', 'm', 'main', {'bag_name': value, 'mode': 'lockstep'}
+        )
+        _params_file(tmp_path / 'p.yaml', 'recorder', spec)
+        text = (tmp_path / 'p.yaml').read_text()
+        assert f"bag_name: '{value}'" in text, text
+        assert 'mode: lockstep' in text and 'ros__parameters:' in text
+        assert yaml.safe_load(text)['recorder']['ros__parameters']['bag_name'] == value
+
+
+def test_a_launch_prefix_that_is_no_command_is_refused() -> None:
+    from wave_bringup.orchestrator import check_launch_prefix
+
+    with pytest.raises(OrchestratorError, match=r"'/nonexistent/cmd' is not an executable command"):
+        check_launch_prefix({'wave_sim': ['/nonexistent/cmd', '-x']})
+    assert check_launch_prefix({'wave_sim': ['nice', '-n', '5']}) == {
+        'wave_sim': ['nice', '-n', '5']
+    }
+
+
+def test_a_run_directory_made_by_another_run_meanwhile_is_not_written(tmp_path: Path) -> None:
+    """Two runs racing for one id: the loser is refused (exit 2) and writes nothing there."""
+    from wave_bringup.orchestrator import RunRefused
+
+    orch = make_orch(tmp_path)
+    try:
+        (tmp_path / 'checks').mkdir()  # the other run got there first
+        (tmp_path / 'checks' / 'metrics.json').write_text('{"winner": true}')
+        with pytest.raises(RunRefused, match='appeared before the run started'):
+            orch.prepare()
+        assert not orch.owns_run_dir
+        assert (tmp_path / 'checks' / 'metrics.json').read_text() == '{"winner": true}'
+    finally:
+        orch.close()

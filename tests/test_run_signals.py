@@ -176,6 +176,25 @@ def test_sigkill_of_the_orchestrator_leaves_no_node_and_the_lease_until_the_last
     assert not (run_dir / 'metrics.json').exists()  # nobody could write it: the orchestrator died
 
 
+def test_sigkill_during_start_up_leaves_no_orphan(tmp_path: Path) -> None:
+    """SIGKILL of `wavecomp run` while its nodes are still importing and building: they watch
+    their lifeline from their first import of wavecomp_common and exit at once."""
+    run_dir = tmp_path / 'early'
+    proc = start_run(tmp_path, 'early')
+    end = time.monotonic() + 120.0
+    while not run_processes(run_dir) and time.monotonic() < end:
+        time.sleep(0.05)
+    assert run_processes(run_dir), 'no node was started'
+    time.sleep(0.5)  # some are importing, some may be building their node
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    left = wait_gone(run_dir, GONE_WITHIN_S)
+    assert not left, left
+    assert domain_free(run_dir)
+    for log in (run_dir / 'logs').glob('*.log'):
+        assert 'Traceback' not in log.read_text(errors='replace'), log.name
+
+
 def test_a_stopped_predictor_is_detected_and_named(tmp_path: Path) -> None:
     """SIGSTOP of the predictor: the run ends with exit 1 naming it, nothing left running."""
     run_dir = tmp_path / 'stopped'
@@ -196,6 +215,7 @@ ROGUE = textwrap.dedent(
     import rclpy
     from rclpy.qos import qos_profile_sensor_data
     from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import PoseStamped
     from rosgraph_msgs.msg import Clock
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -219,6 +239,13 @@ ROGUE = textwrap.dedent(
             m.header.stamp, m.header.frame_id = last[0], 'world'
             m.pose.position.z, m.pose.orientation.w = 1e4, 1.0
             return m
+    elif topic == '/diagnostics':  # a forged 'finished' of the simulator, with clean counters
+        pub = node.create_publisher(DiagnosticArray, topic, 10)
+        def make():
+            st = DiagnosticStatus(name='/wave_sim', message='finished', hardware_id='wave_sim')
+            st.values = [KeyValue(key='sim_time_s', value='60.0'),
+                         KeyValue(key='commands_out_of_limits', value='0')]
+            return DiagnosticArray(status=[st])
     else:
         pub = node.create_publisher(Clock, topic, 10)
         def make():
@@ -233,7 +260,9 @@ ROGUE = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize('topic', ['/stewart/leg_command', '/deck/pose_filtered', '/clock'])
+@pytest.mark.parametrize(
+    'topic', ['/stewart/leg_command', '/deck/pose_filtered', '/clock', '/diagnostics']
+)
 def test_a_rogue_publisher_on_the_runs_domain_ends_the_run_naming_it(
     tmp_path: Path, topic: str
 ) -> None:
@@ -254,11 +283,15 @@ def test_a_rogue_publisher_on_the_runs_domain_ends_the_run_naming_it(
         rogue.communicate()
     assert proc.returncode == 1, (stdout, stderr[-2000:])
     first = stdout.splitlines()[0]
-    assert 'FAILED (exit 1):' in first and topic in first, first
-    if topic != '/clock':
+    assert 'FAILED (exit 1):' in first, first
+    if topic == '/diagnostics':  # named as a rogue, or its early 'finished' seen as forged
+        assert topic in first or 'forged wave_sim status' in first, first
+    else:
+        assert topic in first, first
+    if topic not in ('/clock', '/diagnostics'):
         assert "node 'intruder'" in first, first
     m = json.loads((run_dir / 'metrics.json').read_text())
-    assert topic in m['fault']
+    assert m['fault'] in first
     assert 'Traceback' not in stderr
     assert not wait_gone(run_dir, GONE_WITHIN_S)
 

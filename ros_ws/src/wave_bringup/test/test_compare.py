@@ -12,6 +12,7 @@ import importlib.util
 import json
 import math
 import os
+import time
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -324,8 +325,12 @@ def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) ->
     ) -> dict[str, Any]:
         started.append(run_id)
         os.kill(os.getpid(), signal.SIGTERM)  # the signal arrives while this run is going
+        end = time.monotonic() + 10.0  # as a real run would: it sees the request, then ends
+        while stop.requested() is None and time.monotonic() < end:
+            time.sleep(0.01)
         return {'exit_code': 143, 'fault': 'interrupted by SIGTERM'}
 
+    before = signal.getsignal(signal.SIGTERM)  # whatever an earlier test left installed
     argv = ['--predictors', 'persistence', '--sea-states', '4', '--seeds', '1-3']
     argv += ['--duration', '8', '--warmup', '2', '--out', str(tmp_path), '--quiet', '--no-report']
     try:
@@ -341,4 +346,4 @@ def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) ->
         'persistence_beaufort_4_s2': 'not run: interrupted by SIGTERM',
         'persistence_beaufort_4_s3': 'not run: interrupted by SIGTERM',
     }
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # the handlers are put back
+    assert signal.getsignal(signal.SIGTERM) is before  # the handlers are put back

@@ -333,8 +333,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """``wavecomp …``; a reader that closes the pipe early (``wavecomp bag info X | head``) ends
     the output quietly (exit 141 = 128 + SIGPIPE, as a shell tool would), not with a traceback."""
+    args = list(sys.argv[1:] if argv is None else argv)
     try:
-        return _main(argv)
+        if args[:1] in (
+            ['run'],
+            ['compare'],
+        ):  # a signal even during the imports is an orderly stop
+            from wave_bringup.stop import stop_on_signals
+
+            with stop_on_signals():
+                return _main(args)
+        return _main(args)
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # the interpreter's final flush must not fail too

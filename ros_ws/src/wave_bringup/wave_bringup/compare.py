@@ -34,7 +34,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -359,13 +359,20 @@ def run_matrix(
     pool = ThreadPoolExecutor(max_workers=max(1, jobs), thread_name_prefix='compare')
     try:
         futures = {pool.submit(work, s): s for s in specs}
-        for fut in as_completed(futures):
-            rec = fut.result()
-            results[futures[fut]] = rec
-            failed += rec.status != 'ok'
-            if bar is not None:
-                bar.set_postfix_str(f'{rec.run_id} {rec.status}, {failed} failed', refresh=False)
-                bar.update(1)
+        pending = set(futures)
+        while pending:
+            # wake every 0.2 s: a signal the kernel gave a worker thread is handled only when the
+            # main thread runs (wave_bringup.stop), and must reach the runs going promptly
+            done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for fut in done:
+                rec = fut.result()
+                results[futures[fut]] = rec
+                failed += rec.status != 'ok'
+                if bar is not None:
+                    bar.set_postfix_str(
+                        f'{rec.run_id} {rec.status}, {failed} failed', refresh=False
+                    )
+                    bar.update(1)
     except KeyboardInterrupt:
         print(
             '\nwavecomp compare: interrupted; waiting for the running runs to stop', file=sys.stderr

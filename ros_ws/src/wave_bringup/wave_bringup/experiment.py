@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 import traceback
 from pathlib import Path
@@ -14,6 +15,7 @@ from wave_bringup.orchestrator import (
     Orchestrator,
     OrchestratorError,
     RunInterrupted,
+    RunRefused,
     lead_time_budget,
     save_json,
 )
@@ -107,7 +109,7 @@ def _run_experiment(
                 'exit_code': stop_request.exit_code(exc.signum),
                 'fault': str(exc),
                 'interrupted': exc.signum,
-                'sim_time_s': orch.result.get('sim_stats', {}).get('sim_time_s'),
+                'sim_time_s': orch.result.get('sim_time_s'),
                 'exit_codes': {r: p.returncode for r, p in orch.procs.items()},
             }
         )
@@ -115,7 +117,7 @@ def _run_experiment(
     except (OrchestratorError, RuntimeError) as exc:
         metrics.update(
             {
-                'exit_code': 1,
+                'exit_code': 2 if isinstance(exc, RunRefused) else 1,
                 'fault': orch.fault or str(exc).splitlines()[0],
                 'error': str(exc),
                 'exit_codes': {r: p.returncode for r, p in orch.procs.items()},
@@ -166,9 +168,19 @@ def _run_experiment(
     elif metrics['exit_code'] in (0, 4):
         metrics['sim_stats'] = res.get('sim_stats')
         metrics['wall_time_s'] = res.get('wall_time_s')
+    signum = stop_request.requested()
+    if signum is not None and 'interrupted' not in metrics:  # came while scoring: still a stop
+        metrics.update(
+            {
+                'exit_code': stop_request.exit_code(signum),
+                'fault': f'interrupted by {signal.Signals(signum).name} (after the run had '
+                'finished: its metrics are complete)',
+                'interrupted': signum,
+            }
+        )
     if not said and (not quiet or metrics['exit_code'] != 0):
         print(verdict_line(metrics), flush=True)
-    if not orch.run_dir.is_dir():  # refused before the run directory was made: nothing to write
+    if not orch.owns_run_dir:  # refused before the run directory was made: nothing to write
         return metrics
     save_json(orch.run_dir / 'metrics.json', metrics)
     say(f'wavecomp: metrics {orch.run_dir / "metrics.json"}')

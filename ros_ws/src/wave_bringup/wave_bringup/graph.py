@@ -24,6 +24,8 @@ from wave_sim.ship import DeckMotionModel
 from wavecomp_common.config import flatten, flatten_fields
 from wavecomp_common.spin import spin_until
 
+#: the module that runs a node with transport faults on one output (wave_bringup.fault_wrap)
+FAULT_WRAP_MODULE = 'wave_bringup.fault_wrap'
 #: every predictor runs from one module; ``--predictor NAME`` picks it (same node name, same topics).
 PREDICTOR_MODULE = 'wave_predictor'
 
@@ -106,8 +108,20 @@ def node_specs(
 
     filt = flatten_fields(cfg.filter, HinfNodeConfig)
     filt.update(flatten(filter_design(cfg), 'design.'))
-    if cfg.faults.transport_active:  # issue 9: transport faults on the filter's output
-        from wave_sim.faults import fault_times
+    filt_spec = ('hinf_filter.hinf_filter_node', 'main', ())
+    if cfg.faults.transport_active:  # issue 9: transport faults on the filter's output, injected
+        from wave_sim.faults import fault_times  # by a wrapper around the node (fault_wrap)
+
+        filt_spec = (
+            FAULT_WRAP_MODULE,
+            'main',
+            (
+                '--node',
+                'hinf_filter.hinf_filter_node:HinfFilterNode',
+                '--topic',
+                '/deck/pose_filtered',
+            ),
+        )
 
         f = cfg.faults
         filt.update(
@@ -171,7 +185,7 @@ def node_specs(
             pred,
             args=('--predictor', name),
         ),
-        NodeSpec('hinf_filter', 'hinf_filter', 'hinf_filter.hinf_filter_node', 'main', filt),
+        NodeSpec('hinf_filter', 'hinf_filter', filt_spec[0], filt_spec[1], filt, args=filt_spec[2]),
         NodeSpec(
             'wave_sim', 'wave_sim', 'wave_sim.wave_sim_node', 'main', sim_params, use_sim_time=False
         ),
@@ -246,12 +260,16 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
 def expected_publishers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     """Contract topic → the node names allowed to publish on it (the roles the orchestrator starts).
 
-    Any other publisher on these topics is a rogue (docs/security.md). /diagnostics, /rosout and
-    /parameter_events have a publisher per node and are not checked.
+    Any other publisher on these topics is a rogue (docs/security.md). /diagnostics has one
+    publisher per node of the run (a stranger's status could fake the simulator's 'finished');
+    /rosout and /parameter_events have one per node and carry nothing the run acts on.
     """
-    del cfg  # the same for every config today; external predictors (issue 16) will add theirs
     sim = {'wave_sim'}
+    nodes = {'wave_sim', 'hinf_filter', 'wave_predictor', 'stewart_controller'}
+    if cfg.run.record:
+        nodes.add('recorder')
     return {
+        '/diagnostics': nodes,
         '/clock': sim,
         '/wave/elevation': sim,
         '/deck/pose_true': sim,
@@ -402,6 +420,10 @@ class InProcessGraph:
 
 def node_class(spec: NodeSpec) -> type:
     """The Node subclass behind a spec (for in-process construction)."""
+    if spec.module == FAULT_WRAP_MODULE:  # --node TARGET --topic TOPIC
+        from wave_bringup.fault_wrap import factory
+
+        return factory(spec.args[1], spec.args[3])  # type: ignore[return-value]
     if spec.role == 'predictor':
         import functools
 

@@ -38,6 +38,7 @@ class GraphMonitor:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.sim_time_s = 0.0
+        self.clock_time_s = 0.0
         self.finished = False
         self.sim_stats: dict[str, Any] = {}
         self.node_status: dict[str, dict[str, Any]] = {}
@@ -68,6 +69,7 @@ class GraphMonitor:
             return  # time stays where it was; the orchestrator ends the run
         self._last_clock_s = t
         self.sim_time_s = max(self.sim_time_s, t)
+        self.clock_time_s = t  # what /clock says, apart from what /diagnostics claim
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:

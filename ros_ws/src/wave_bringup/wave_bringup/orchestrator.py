@@ -31,6 +31,7 @@ import datetime as _dt
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -60,8 +61,11 @@ USAGE_PERIOD_S = 10.0
 #: and re-initialise from fresh data. Not the controller (its limiter state is what keeps the next
 #: command within the speed/acceleration limits of the last one), the simulator or the recorder.
 RESTARTABLE = ('hinf_filter', 'predictor')
-#: wall period of the graph checks (publishers per topic, stopped processes) [s]
-CHECK_PERIOD_S = 0.5
+#: wall period of the graph checks (publishers per topic, stopped processes) [s]; a stranger that
+#: comes and goes between two checks is not seen (the range checks still hold, docs/security.md)
+CHECK_PERIOD_S = 0.1
+#: the node name rclpy reports for an endpoint whose participant's names are not known yet
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 #: a /clock step larger than this, or any step back, is a clock jump [s of sim time]
 CLOCK_JUMP_S = 1.0
 #: a run id is one path component: letters, digits, '.', '_', '-', not starting with '.'
@@ -70,6 +74,10 @@ RUN_ID_RE = re.compile(r'[A-Za-z0-9_-][A-Za-z0-9._-]{0,199}')
 
 class OrchestratorError(RuntimeError):
     """A run could not start, a node died, or a node would not stop."""
+
+
+class RunRefused(OrchestratorError):
+    """The run was refused before anything started (exit 2): nothing of it was written."""
 
 
 class RunInterrupted(OrchestratorError):
@@ -140,6 +148,9 @@ def check_launch_prefix(prefix: dict[str, list[str]]) -> dict[str, list[str]]:
         if not argv or not all(isinstance(a, str) and a for a in argv):
             msg = f'launch prefix for {role}: expected a command such as "ip netns exec host_a", got {argv!r}'
             raise OrchestratorError(msg)
+        if shutil.which(argv[0]) is None:
+            msg = f'launch prefix for {role}: {argv[0]!r} is not an executable command (PATH searched)'
+            raise OrchestratorError(msg)
     return {r: list(a) for r, a in prefix.items()}
 
 
@@ -196,10 +207,43 @@ def lead_time_budget(cfg: ExperimentConfig) -> dict[str, Any]:
     }
 
 
+class _QuotedStrings(yaml.SafeDumper):
+    """Strings that are not plain words single-quoted: rcl's YAML reads a plain ``y``, ``no`` or
+    ``1e3`` as a bool or a double (a run id 'y' made the recorder's bag_name a bool, and the
+    recorder die). Parameter names (letters, digits, '_', '.') stay plain."""
+
+
+_PLAIN_WORD = re.compile(r'[A-Za-z_][A-Za-z0-9_.]*')
+_YAML11_BOOLS = {'y', 'n', 'yes', 'no', 'on', 'off', 'true', 'false', 'null', '~'}
+
+
+def _looks_numeric(value: str) -> bool:
+    try:
+        float(value)  # 'nan', 'inf', '1e3' (what strtod would read as a double)
+    except ValueError:
+        return False
+    return True
+
+
+def _represent_str(dumper: yaml.SafeDumper, value: str) -> yaml.ScalarNode:
+    plain = (
+        _PLAIN_WORD.fullmatch(value)
+        and value.lower() not in _YAML11_BOOLS
+        and not _looks_numeric(value)
+    )
+    return dumper.represent_scalar('tag:yaml.org,2002:str', value, style=None if plain else "'")
+
+
+_QuotedStrings.add_representer(str, _represent_str)
+
+
 def _params_file(path: Path, node_name: str, spec: NodeSpec) -> None:
     params = dict(spec.params)
     params['use_sim_time'] = spec.use_sim_time
-    path.write_text(yaml.safe_dump({node_name: {'ros__parameters': params}}, sort_keys=False))
+    text = yaml.dump(
+        {node_name: {'ros__parameters': params}}, Dumper=_QuotedStrings, sort_keys=False
+    )
+    path.write_text(text)
 
 
 class Orchestrator:
@@ -220,6 +264,7 @@ class Orchestrator:
         self.run_id = check_run_id(run_id) if run_id is not None else make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
         self.renamed_from: str | None = None
+        self.owns_run_dir = False
         if self.run_dir.exists():  # runs never overwrite runs: refused before a domain is leased
             if run_id is not None:
                 msg = (
@@ -250,7 +295,8 @@ class Orchestrator:
             self.run_dir.mkdir(parents=True)
         except FileExistsError:
             msg = f'run directory {self.run_dir} appeared before the run started: not overwritten'
-            raise OrchestratorError(msg) from None
+            raise RunRefused(msg) from None
+        self.owns_run_dir = True  # from here on, what is written there is this run's
         (self.run_dir / 'logs').mkdir()
         (self.run_dir / 'params').mkdir(exist_ok=True)
         resolved = config_dict(self.cfg)
@@ -308,6 +354,7 @@ class Orchestrator:
         """Run the experiment end to end; returns the result summary (also in metrics.json)."""
         from wave_bringup.monitor import GraphMonitor
 
+        self._check_stop()  # a signal during the imports: nothing is started
         specs = self.prepare()
         t_wall0 = time.monotonic()
         # the orchestrator's own node discovers like the run's nodes, whatever the shell says
@@ -328,6 +375,7 @@ class Orchestrator:
             self.result['startup_wall_s'] = t_start - t_wall0
         finally:
             self.result['sim_stats'] = monitor.sim_stats
+            self.result['sim_time_s'] = monitor.sim_time_s
             monitor.close()
             self.stop()
         self.result['exit_codes'] = {r: p.returncode for r, p in self.procs.items()}
@@ -412,6 +460,19 @@ class Orchestrator:
         self.result['fault_detected_monotonic'] = time.monotonic()
         raise OrchestratorError(cause)
 
+    def _check_finish(self, monitor: Any) -> None:
+        """A 'finished' status is believed only from the real simulator at the run's end: the graph
+        is checked once more (a stranger on /diagnostics is a rogue publisher), and /clock must
+        have reached the duration (a forged status cannot end the run early with exit 0)."""
+        self._next_check = 0.0
+        self._check_graph(monitor, monitor.sim_time_s)
+        end_s = self.cfg.run.duration_s - 1.5 / self.cfg.run.control_rate_hz
+        if self.cfg.run.duration_s > 0 and monitor.clock_time_s < end_s:
+            self._fail(
+                f"'finished' reported on /diagnostics at /clock {monitor.clock_time_s:.3f} s, before "
+                f'the run\'s {self.cfg.run.duration_s:g} s: a forged wave_sim status'
+            )
+
     def _init_checks(self, sim_time_s: float, specs: list[NodeSpec] | None = None) -> None:
         """Reset the watchdogs of :meth:`_check_graph` (at the start of following the run)."""
         if specs is not None:
@@ -421,6 +482,7 @@ class Orchestrator:
         self._progress = (self._t_follow, sim_time_s)
         self._next_check = 0.0
         self._stopped_since: dict[str, float] = {}
+        self._unnamed_since: float | None = None
 
     def _check_graph(self, monitor: Any, sim_time_s: float) -> None:
         """Rogue publishers, /clock jumps, stopped or silent nodes, a stalled sim (see module doc)."""
@@ -464,6 +526,11 @@ class Orchestrator:
             restarted = {r['role'] for r in self.result.get('restarts', [])}
             allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
             rogue = monitor.rogue_publishers(expected_publishers(self.cfg), allow_dupes)
+            if rogue and all(UNKNOWN_NODE in line for line in rogue):
+                # its endpoint is seen before its node's name: give discovery 1 s to name it
+                first = self._unnamed_since = self._unnamed_since or now
+                if now - first < 1.0:
+                    rogue = []
             if rogue:
                 self.result['rogue_publishers'] = rogue
                 self._fail(
@@ -524,6 +591,7 @@ class Orchestrator:
                 if bar is not None and now > last:
                     bar.update(now - last)
                     last = now
+            self._check_finish(monitor)
         finally:
             if bar is not None:
                 bar.close()

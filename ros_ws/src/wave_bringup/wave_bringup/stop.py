@@ -4,7 +4,9 @@
 thread only); each :class:`~wave_bringup.orchestrator.Orchestrator` polls :func:`requested` in its
 loops and ends its run the same way whatever the signal: nodes stopped in data-flow order, the bag
 closed, ``metrics.json`` written with the cause, exit code 128 + signal number (130, 143, 129). A
-second signal while stopping does not interrupt the stop (it is said, and ignored).
+second signal while stopping does not interrupt the stop (it is said, and ignored). A signal the
+process was started ignoring (``nohup``: SIGHUP; a background job of a script: SIGINT) stays
+ignored.
 """
 
 from __future__ import annotations
@@ -66,6 +68,8 @@ def stop_on_signals() -> Iterator[None]:
         return
     previous: dict[int, Any] = {}
     for sig in STOP_SIGNALS:
+        if signal.getsignal(sig) is signal.SIG_IGN:
+            continue  # nohup (SIGHUP) or a background job (SIGINT): ignored it stays
         previous[sig] = signal.signal(sig, lambda signum, _frame: request(signum))
     try:
         yield
