@@ -154,7 +154,7 @@ def test_a_config_that_is_no_yaml_file_is_refused_by_name(
         ('run.seed=[1', ['--set', 'run.seed=[1', 'not valid YAML']),
         (f'run.seed={HUGE_INT}', ['--set', 'run.seed=999', 'an integer of 100000 digits']),
         ('run.seed=' + '9' * 40, ['run.seed', 'out of range', 'allowed [0, 2147483647]']),
-        ('run.duration_s=1e400', ['run.duration_s', 'finite', 'allowed [1.0, 86400.0] s']),
+        ('run.duration_s=1e400', ['run.duration_s', 'finite', 'allowed [0.0, 86400.0] s']),
         ('run.seed', ['--set', 'section.key=value', "'run.seed'"]),
     ],
     ids=['invalid_yaml', 'huge_integer', 'int_out_of_range', 'float_overflow', 'no_equals'],
@@ -516,3 +516,20 @@ def test_output_into_a_closed_pipe_ends_quietly(tmp_path: Path) -> None:
         os.close(w)
     assert 'Traceback' not in proc.stderr, proc.stderr
     assert proc.returncode == 141, (proc.returncode, proc.stderr)
+
+
+def test_a_yaml_alias_bomb_or_deep_nesting_is_refused_at_once(tmp_path: Path) -> None:
+    """365 bytes of nested aliases expand to ~10^9 items (the probe saw 1 GiB and no answer);
+    thousands of nested brackets exhaust the constructor's recursion: both are refused by name."""
+    bomb = ['run:', '  seed: 1', 'a: &a [' + ','.join(['"lol"'] * 9) + ']']
+    for prev, name in zip('abcdefgh', 'bcdefghi'):
+        bomb.append(f'{name}: &{name} [' + ','.join([f'*{prev}'] * 9) + ']')
+    (tmp_path / 'bomb.yaml').write_text('\n'.join(bomb) + '\n')
+    (tmp_path / 'deep.yaml').write_text('run: ' + '[' * 5000 + ']' * 5000 + '\n')
+    first = assert_refused(wavecomp(['config', '--config', 'bomb.yaml'], tmp_path), 'bomb.yaml')
+    assert 'aliases (and anchors) are not allowed' in first
+    first = assert_refused(wavecomp(['config', '--config', 'deep.yaml'], tmp_path), 'deep.yaml')
+    assert 'nested more than 32 levels deep' in first
+    deep_set = 'run.seed=' + '[' * 3000 + ']' * 3000
+    first = assert_refused(wavecomp(['config', '--set', deep_set], tmp_path), '--set')
+    assert 'nested more than 32 levels deep' in first

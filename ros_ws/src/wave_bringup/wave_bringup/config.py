@@ -208,8 +208,31 @@ _FLOAT_12 = re.compile(
 )
 
 
+#: nesting deeper than this is refused (the deepest config key is 4 levels down)
+MAX_YAML_DEPTH = 32
+
+
 class ConfigLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` for configs: YAML 1.2 floats, no duplicate keys, bounded integers."""
+    """``yaml.SafeLoader`` for configs: YAML 1.2 floats, no duplicate keys, bounded integers, no
+    aliases (a few hundred bytes of nested aliases expand to gigabytes: the "billion laughs") and
+    bounded nesting (deep nesting exhausts the recursion of the constructor)."""
+
+    _depth = 0
+
+    def compose_node(self, parent: Any, index: Any) -> Any:
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            msg = f'alias *{event.anchor}: aliases (and anchors) are not allowed in a config'
+            raise yaml.composer.ComposerError(None, None, msg, event.start_mark)
+        self._depth += 1
+        try:
+            if self._depth > MAX_YAML_DEPTH:
+                mark = self.peek_event().start_mark
+                msg = f'nested more than {MAX_YAML_DEPTH} levels deep; not a config'
+                raise yaml.composer.ComposerError(None, None, msg, mark)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, int] = {}
