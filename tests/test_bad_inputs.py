@@ -533,3 +533,19 @@ def test_a_yaml_alias_bomb_or_deep_nesting_is_refused_at_once(tmp_path: Path) ->
     deep_set = 'run.seed=' + '[' * 3000 + ']' * 3000
     first = assert_refused(wavecomp(['config', '--set', deep_set], tmp_path), '--set')
     assert 'nested more than 32 levels deep' in first
+
+
+@pytest.mark.parametrize(
+    ('text', 'value'),
+    [('true', True), ('False', False), ('OFF', 'OFF'), ('on', 'on'), ('yes', 'yes'), ('n', 'n')],
+)
+def test_only_true_and_false_are_booleans(text: str, value: object) -> None:
+    """YAML 1.2 booleans: run.discovery_range=OFF is the ROS value 'OFF', not False."""
+    parsed = parse_yaml(f'x: {text}')['x']
+    assert parsed == value and type(parsed) is type(value)
+
+
+def test_discovery_range_off_and_a_yes_for_a_bool(tmp_path: Path) -> None:
+    ok = wavecomp(['config', '--set', 'run.discovery_range=OFF'], tmp_path)
+    assert ok.returncode == 0 and "discovery_range: 'OFF'" in ok.stdout, ok.stderr
+    assert_refused(wavecomp(['config', '--set', 'run.record=yes'], tmp_path), 'run.record', 'yes')

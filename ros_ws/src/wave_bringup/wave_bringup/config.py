@@ -260,6 +260,15 @@ class ConfigLoader(yaml.SafeLoader):
 
 
 ConfigLoader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT_12, list('-+0123456789.'))
+# YAML 1.2 booleans: only true / false. YAML 1.1 also reads yes, no, on, off as booleans, so
+# run.discovery_range=OFF (a ROS value) arrived as False.
+ConfigLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != 'tag:yaml.org,2002:bool']
+    for first, resolvers in ConfigLoader.yaml_implicit_resolvers.items()
+}
+ConfigLoader.add_implicit_resolver(
+    'tag:yaml.org,2002:bool', re.compile(r'^(?:true|True|TRUE|false|False|FALSE)$'), list('tTfF')
+)
 ConfigLoader.add_constructor('tag:yaml.org,2002:int', ConfigLoader.construct_yaml_int)
 
 
