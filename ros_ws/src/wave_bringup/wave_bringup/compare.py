@@ -670,6 +670,8 @@ def _html(
 
 # ------------------------------------------------------------------------------------------ CLI
 def build_parser() -> argparse.ArgumentParser:
+    from wave_bringup.report.cli import add_landing_limit_args  # lazy, like compare's other uses
+
     p = argparse.ArgumentParser(
         prog='wavecomp compare',
         description='Run a predictor × sea-state × seed matrix of closed-loop experiments (each on its own '
@@ -714,14 +716,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--no-frames', action='store_true', help='reports without the TinyRenderer frames'
     )
-    p.add_argument('--roll-limit-deg', type=float, help='landing limit on |roll| (default 2.5)')
-    p.add_argument('--pitch-limit-deg', type=float, help='landing limit on |pitch| (default 1.5)')
-    p.add_argument(
-        '--heave-rate-limit-mps', type=float, help='landing limit on |heave velocity| (default 1.0)'
-    )
-    p.add_argument(
-        '--min-window-s', type=float, help='minimum quiescent window that counts (default 0)'
-    )
+    add_landing_limit_args(p)
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 

@@ -24,21 +24,8 @@ from wave_bringup.series import load_series
 from wavecomp_common.contract import COMMANDS_OUT_OF_LIMITS
 
 
+@stop_request.stop_on_signals()  # SIGINT/SIGTERM/SIGHUP: an orderly stop (main thread)
 def run_experiment(
-    cfg: ExperimentConfig,
-    out_dir: Path,
-    run_id: str | None = None,
-    progress: bool = True,
-    quiet: bool = False,
-    extra_env: dict[str, str] | None = None,
-    launch_prefix: dict[str, list[str]] | None = None,
-) -> dict[str, Any]:
-    """:func:`_run_experiment` with SIGINT/SIGTERM/SIGHUP as an orderly stop (main thread)."""
-    with stop_request.stop_on_signals():
-        return _run_experiment(cfg, out_dir, run_id, progress, quiet, extra_env, launch_prefix)
-
-
-def _run_experiment(
     cfg: ExperimentConfig,
     out_dir: Path,
     run_id: str | None = None,

@@ -16,6 +16,19 @@ from .render import render_report
 from .run import ReportError, run_config
 
 
+def add_landing_limit_args(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """The landing-window limit options that :func:`limits_from_args` reads (report, compare)."""
+    p.add_argument('--roll-limit-deg', type=float, help='landing limit on |roll| (default 2.5)')
+    p.add_argument('--pitch-limit-deg', type=float, help='landing limit on |pitch| (default 1.5)')
+    p.add_argument(
+        '--heave-rate-limit-mps', type=float, help='landing limit on |heave velocity| (default 1.0)'
+    )
+    p.add_argument(
+        '--min-window-s', type=float, help='minimum quiescent window that counts (default 0)'
+    )
+    return p
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='wavecomp report',
@@ -32,14 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--from-bag', action='store_true', help='ignore series.npz and decode the bag again'
     )
-    p.add_argument('--roll-limit-deg', type=float, help='landing limit on |roll| (default 2.5)')
-    p.add_argument('--pitch-limit-deg', type=float, help='landing limit on |pitch| (default 1.5)')
-    p.add_argument(
-        '--heave-rate-limit-mps', type=float, help='landing limit on |heave velocity| (default 1.0)'
-    )
-    p.add_argument(
-        '--min-window-s', type=float, help='minimum quiescent window that counts (default 0)'
-    )
+    add_landing_limit_args(p)
     return p
 
 
