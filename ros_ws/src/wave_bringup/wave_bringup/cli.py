@@ -251,6 +251,11 @@ DELEGATED = {
         'report_main',
         'render the HTML report of a run from its bag',
     ),
+    'chain-eval': (
+        'wave_bringup.chain_eval',
+        'main',
+        'score filters and predictors open-loop on the deck as the graph sees it (no ROS)',
+    ),
     'compare': (
         'wave_bringup.compare',
         'compare_main',
