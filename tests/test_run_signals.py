@@ -57,10 +57,20 @@ def wait_gone(run_dir: Path, timeout_s: float) -> dict[int, str]:
     return left
 
 
+def _default_stop_signals() -> None:
+    """In the child before exec: SIGINT, SIGHUP and SIGTERM at their defaults. A test run from
+    `nohup` or as a background job inherits them ignored, and `wavecomp run` rightly keeps a
+    signal it was started ignoring (test_orchestrator_checks.py), so without this the signal tests would test
+    the shell the suite was started from."""
+    for sig in (signal.SIGINT, signal.SIGHUP, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 def start_run(
     out: Path, run_id: str, *extra: str, duration_s: float = 60.0
 ) -> subprocess.Popen[str]:
-    """`wavecomp run` (by default 60 s of sim, more than any test waits) in its own group."""
+    """`wavecomp run` (by default 60 s of sim, more than any test waits) in its own group, with
+    the stop signals at their defaults."""
     return subprocess.Popen(
         [
             *WAVECOMP,
@@ -81,6 +91,7 @@ def start_run(
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=_default_stop_signals,
     )
 
 

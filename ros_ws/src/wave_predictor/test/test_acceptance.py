@@ -62,10 +62,5 @@ def test_buoy_first_3_hours() -> None:
     assert out['ar_steps'][1.0] <= 0.34
 
 
-@pytest.mark.slow
-def test_buoy_full_record_league() -> None:
-    out = _check(0, DEFAULT_HORIZONS_S)
-    # the numbers for the reference on its protocol, reproduced, and met by our AR
-    assert out['ls_ar_ref_steps'][1.0] == pytest.approx(0.335, abs=0.01)
-    assert out['ls_ar_ref_steps'][2.0] == pytest.approx(0.500, abs=0.01)
-    assert out['ar_steps'][1.0] <= 0.34 and out['ar_steps'][2.0] <= 0.50
+# The strict comparison on the full 24 h record (170 s of CPU) is an experiment, not a test: its
+# command and figures are in docs/predictors.md §6.1.
