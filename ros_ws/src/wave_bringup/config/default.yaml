@@ -204,6 +204,9 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     max_horizon_s: 10.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
+    mix_orders_s: [4.0]  # memories of further ARs mixed with the order_s one by their recent skill (empty = the order_s AR alone) (allowed [0.1, 600.0] s)
+    skill_horizon_s: 0.23  # horizon at which the mixed ARs are scored: the controller's lead time (the graph sets it) (allowed [0.001, 10.0] s)
+    skill_memory_s: 10.0  # time constant of each mixed AR's running squared error (allowed [0.1, 3600.0] s)
   persistence:  # Persistence has no tunables (the dataclass keeps the registry uniform).
   oracle:  # Tunables of :class:`OraclePredictor` (the sea/ship/seed come with the model).
     input_delay_s: 0.0  # sensor + filter delay of the input: forecast model(t + h − delay) (allowed [0.0, 5.0] s)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from wave_bringup.config import ExperimentConfig, load_config
-from wave_bringup.graph import band_limits, filter_design, lead_time_parts
+from wave_bringup.graph import band_limits, filter_design, lead_time_parts, skill_horizon
 from wavecomp_common.config import ConfigError
 from wavecomp_common.filter_delay import scheduled_delay_s
 
@@ -136,7 +136,7 @@ def build_predictor(cfg: ExperimentConfig, name: str) -> Any:
     run_cfg = replace(cfg, run=replace(cfg.run, predictor=name))
     extra: dict[str, Any] = {}
     section = getattr(cfg.predictor, name)
-    changes = band_limits(run_cfg)
+    changes = {**band_limits(run_cfg), **skill_horizon(run_cfg)}
     if name == 'oracle':
         from wave_predictor.registry import OracleScenario
 

@@ -137,6 +137,7 @@ def node_specs(
     pred = {**flatten_fields(cfg.predictor, PredictorSettings), 'sample_dt_s': dt}
     pred.update(predictor_params(cfg))
     pred.update(band_limits(cfg))
+    pred.update(skill_horizon(cfg))
 
     ctrl_cfg = flatten(cfg.controller, 'controller.')
     ctrl_cfg.update({f'controller.{k}': v for k, v in lead_time_parts(cfg).items()})
@@ -207,6 +208,15 @@ def band_limits(cfg: ExperimentConfig) -> dict[str, Any]:
     if not hasattr(section, 'f_max_hz'):
         return {}
     return {'f_max_hz': min(section.f_max_hz, pass_band_max_hz(filter_design(cfg)))}
+
+
+def skill_horizon(cfg: ExperimentConfig) -> dict[str, Any]:
+    """A predictor that scores itself at one horizon (``skill_horizon_s``: ar_short's mixture)
+    is scored at the controller's lead time, the sum of :func:`lead_time_parts` (issue 13)."""
+    section = getattr(cfg.predictor, cfg.run.predictor)
+    if not hasattr(section, 'skill_horizon_s'):
+        return {}
+    return {'skill_horizon_s': sum(lead_time_parts(cfg).values())}
 
 
 def predictor_params(cfg: ExperimentConfig) -> dict[str, Any]:

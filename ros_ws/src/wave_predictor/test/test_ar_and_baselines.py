@@ -16,6 +16,7 @@ from wave_predictor.ar import (
     forecast_matrix,
 )
 from wave_predictor.base import PredictorError
+from wave_predictor.mix import SkillMix
 from wave_predictor.oracle import OraclePredictor
 from wave_predictor.persistence import PersistencePredictor
 from wave_predictor.registry import PREDICTORS, make_predictor
@@ -180,8 +181,9 @@ def test_registry_builds_validates_and_names_errors() -> None:
 
 
 def test_ar_short_is_the_ar_with_a_short_memory_on_a_10_hz_grid() -> None:
-    """ar_short differs from ar only in order_s and fit_rate_hz: D = 5, p = 100 at 50 Hz; the
-    buoy-rate grid (D = 1) is the same class of model with a 10 s memory."""
+    """ar_short's AR differs from ar only in order_s and fit_rate_hz: D = 5, p = 100 at 50 Hz;
+    the buoy-rate grid (D = 1) is the same class of model with a 10 s memory. By default it is
+    mixed with a 4 s AR (SkillMix); with mix_orders_s empty it is that AR alone."""
     import dataclasses
 
     from wave_predictor.ar import ArConfig, ArShortConfig, ar_grid
@@ -195,5 +197,9 @@ def test_ar_short_is_the_ar_with_a_short_memory_on_a_10_hz_grid() -> None:
     assert diff == {'order_s', 'fit_rate_hz'}
     assert ar_grid(0.02, short) == (5, 100)
     assert ar_grid(0.78125, short) == (1, 13)
-    p = make_predictor('ar_short', 0.02)
+    p = make_predictor('ar_short', 0.02, mix_orders_s=())
     assert isinstance(p, ArPredictor) and p.name == 'ar_short' and p.order == 100
+    mix = make_predictor('ar_short', 0.02)
+    assert isinstance(mix, SkillMix) and mix.name == 'ar_short'
+    assert [m.order for m in mix.members] == [100, 40]
+    assert mix.horizon_s == pytest.approx(0.24)  # 0.23 s rounded to whole 20 ms samples

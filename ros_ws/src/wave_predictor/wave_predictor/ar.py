@@ -75,9 +75,12 @@ class ArShortConfig(ArConfig):
     """``ar_short``: the AR tuned for the control lead time (τ ≈ 0.23 s) rather than long horizons.
 
     A 10 s memory on a 10 Hz grid (p = 100 lags), regressed on the newest 50 Hz sample and its
-    stride-5 predecessors. On the filtered Beaufort-4 deck its NRMSE at τ is 0.041 / 0.070 / 0.052
-    (heave / roll / pitch, offline, unclipped deck) against 0.18 / 0.17 / 0.20 for the buoy-tuned
-    ``ar`` (45 s on 2 Hz) and 0.093 / 0.10 / 0.099 for fft_kalman (docs/predictors.md).
+    stride-5 predecessors, mixed (issue 13) with the same AR of each ``mix_orders_s`` memory
+    (default one of 4 s) by their recent skill at the lead time (:class:`wave_predictor.mix.SkillMix`;
+    the graph sets ``skill_horizon_s`` to the controller's lead time). Offline on the deck as the
+    graph sees it (``wavecomp chain-eval``, docs/predictors.md §2b) the mixture's heave NRMSE at τ
+    is 0.130 / 0.059 / 0.144 at Beaufort 3 / 4 / 5 against 0.135 / 0.069 / 0.173 for the 10 s AR
+    alone.
     """
 
     order_s: float = param(
@@ -85,6 +88,24 @@ class ArShortConfig(ArConfig):
     )
     fit_rate_hz: float = param(
         10.0, 0.05, 1000.0, 'Hz', 'rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1)'
+    )
+    mix_orders_s: tuple[float, ...] = param(
+        (4.0,),
+        0.1,
+        600.0,
+        's',
+        'memories of further ARs mixed with the order_s one by their recent skill '
+        '(empty = the order_s AR alone)',
+    )
+    skill_horizon_s: float = param(
+        0.23,
+        0.001,
+        10.0,
+        's',
+        "horizon at which the mixed ARs are scored: the controller's lead time (the graph sets it)",
+    )
+    skill_memory_s: float = param(
+        10.0, 0.1, 3600.0, 's', "time constant of each mixed AR's running squared error"
     )
 
 

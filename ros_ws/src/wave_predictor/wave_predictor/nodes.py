@@ -312,6 +312,10 @@ class PredictorNode(Node):
                     f'{h}:' + '/'.join(f'{w:.2f}' for w in per_ch[c])
                     for h, per_ch in weights.items()
                 )
+        mix = st.get('mix_weights')
+        if mix is not None:  # ar_short's SkillMix: each member's weight per DOF, longest first
+            for c, name in enumerate(DOF_NAMES[: len(mix[0])]):
+                vals[f'mix_weights.{name}'] = '/'.join(f'{row[c]:.2f}' for row in mix)
         for key in (
             'n_identifications',
             'n_handovers',

@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
 from wave_predictor.base import Predictor
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
+from wave_predictor.mix import SkillMix
 from wave_predictor.oracle import (
     OracleConfig,
     OraclePredictor,
@@ -171,6 +172,18 @@ def _oracle(
     return OraclePredictor(dt, model, cfg, channels=channels, platform=replica)
 
 
+def _ar_short(dt: float, cfg: ArShortConfig) -> Predictor:
+    """The order_s AR, or its skill-weighted mixture with the mix_orders_s ARs (wave_predictor.mix)."""
+    main = ArPredictor(dt, cfg, name='ar_short')
+    if not cfg.mix_orders_s:
+        return main
+    others = [
+        ArPredictor(dt, dataclasses.replace(cfg, order_s=o, order=0), name=f'ar_short[{o:g} s]')
+        for o in cfg.mix_orders_s
+    ]
+    return SkillMix([main, *others], cfg.skill_horizon_s, cfg.skill_memory_s, name='ar_short')
+
+
 def _ls_ar(dt: float, cfg: ArConfig, training: Any = None) -> Predictor:
     if training is None:
         raise ConfigError('ls_ar_ref needs training=<(n, m) array> (offline evaluation only)')
@@ -192,8 +205,9 @@ PREDICTORS: dict[str, PredictorSpec] = {
     ),
     'ar_short': PredictorSpec(
         ArShortConfig,
-        lambda dt, cfg: ArPredictor(dt, cfg, name='ar_short'),
-        'RLS AR(10 s) on a 10 Hz grid, tuned for the control lead time (the graph default)',
+        _ar_short,
+        'RLS ARs (10 s and 4 s) on a 10 Hz grid mixed by their skill at the lead time '
+        '(the graph default)',
         True,
     ),
     'persistence': PredictorSpec(
