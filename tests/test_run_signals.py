@@ -58,10 +58,10 @@ def wait_gone(run_dir: Path, timeout_s: float) -> dict[int, str]:
 
 
 def _default_stop_signals() -> None:
-    """In the child before exec: SIGINT, SIGHUP and SIGTERM at their defaults. A test run from
-    `nohup` or as a background job inherits them ignored, and `wavecomp run` rightly keeps a
-    signal it was started ignoring (test_orchestrator_checks.py), so without this the signal tests would test
-    the shell the suite was started from."""
+    """In the child before exec: SIGINT, SIGHUP and SIGTERM at their defaults. A suite started
+    from `nohup` or as a background job passes them on ignored, and `wavecomp run` rightly keeps
+    a signal it was started ignoring (test_orchestrator_checks.py): without this the signal tests
+    would test the shell the suite was started from."""
     for sig in (signal.SIGINT, signal.SIGHUP, signal.SIGTERM):
         signal.signal(sig, signal.SIG_DFL)
 

@@ -18,8 +18,12 @@ from wave_bringup.config import load_config
 from wave_bringup.graph import lead_time_parts
 from wave_sim.ship import DeckMotionModel
 
-QUIET = {'noise_heave_m': 0.0, 'noise_angle_deg': 0.0, 'interference_amp_heave_m': 0.0}
-QUIET['interference_amp_angle_deg'] = 0.0
+QUIET = {
+    'noise_heave_m': 0.0,
+    'noise_angle_deg': 0.0,
+    'interference_amp_heave_m': 0.0,
+    'interference_amp_angle_deg': 0.0,
+}
 
 
 def _cfg(seed: int, **sections: dict) -> object:

@@ -24,17 +24,21 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
 from wave_bringup.config import ExperimentConfig, load_config
-from wave_bringup.graph import band_limits, filter_design, lead_time_parts, skill_horizon
-from wavecomp_common.config import ConfigError
+from wave_bringup.graph import (
+    band_limits,
+    filter_design,
+    lead_time_parts,
+    predictor_params,
+    skill_horizon,
+)
+from wavecomp_common.config import ConfigError, flatten_fields
 from wavecomp_common.filter_delay import scheduled_delay_s
-
-CHANNELS = ('heave', 'roll', 'pitch')
 
 
 @dataclass(frozen=True)
@@ -128,18 +132,27 @@ def chain_record(cfg: ExperimentConfig) -> ChainRecord:
 
 
 def build_predictor(cfg: ExperimentConfig, name: str) -> Any:
-    """The predictor ``name`` as the graph's node builds it (its section, band limits, fusion)."""
-    from wave_predictor.fusion import FusedPredictor
-    from wave_predictor.registry import make_predictor
+    """The predictor ``name`` as its node builds it, from the parameters the graph gives the node
+    (:func:`wave_bringup.graph.node_specs`: its section, band limits, skill horizon, the oracle's
+    input delay) through :func:`wave_predictor.registry.node_predictor`."""
+    from wave_predictor.registry import (
+        OracleScenario,
+        PredictorNodeConfig,
+        PredictorSettings,
+        node_predictor,
+    )
 
-    dt = 1.0 / cfg.run.control_rate_hz
     run_cfg = replace(cfg, run=replace(cfg.run, predictor=name))
-    extra: dict[str, Any] = {}
     section = getattr(cfg.predictor, name)
-    changes = {**band_limits(run_cfg), **skill_horizon(run_cfg)}
+    given = {**predictor_params(run_cfg), **band_limits(run_cfg), **skill_horizon(run_cfg)}
+    own = {f.name for f in fields(section)}
+    config = replace(section, **{k: v for k, v in given.items() if k in own})
+    settings = PredictorNodeConfig(
+        **flatten_fields(cfg.predictor, PredictorSettings),
+        sample_dt_s=1.0 / cfg.run.control_rate_hz,
+    )
+    extra: dict[str, Any] = {}
     if name == 'oracle':
-        from wave_predictor.registry import OracleScenario
-
         extra = {
             'sea': cfg.sea,
             'ship': cfg.ship,
@@ -150,10 +163,7 @@ def build_predictor(cfg: ExperimentConfig, name: str) -> Any:
                 cfg.run.scenario, cfg.run.step_height_m, cfg.run.step_time_s
             ),
         }
-    p = make_predictor(name, dt, config=replace(section, **changes), **extra)
-    if cfg.predictor.fusion_alpha < 1.0:
-        p = FusedPredictor(p, cfg.predictor.fusion_alpha, cfg.predictor.horizon_s)
-    return p
+    return node_predictor(name, settings, config, **extra)[0]
 
 
 @dataclass(frozen=True)
@@ -170,8 +180,8 @@ class ChainScore:
 def score(cfg: ExperimentConfig, rec: ChainRecord, name: str) -> ChainScore:
     """Feed ``rec.filtered`` to predictor ``name`` and score its forecast at the lead time.
 
-    The oracle reads the deck model itself: its input is the filtered record like every other
-    predictor's, its forecast is of the platform-limited deck at t + tau - sensor - filter delay.
+    Every predictor, the oracle too, is asked at tau_k; the oracle reads the deck model itself and
+    takes its input delay (sensor + the initial filter delay) off the horizon, as in the graph.
     """
     parts = lead_time_parts(cfg)
     act = parts['actuator_delay_s'] + parts['actuator_lag_s']
@@ -182,10 +192,6 @@ def score(cfg: ExperimentConfig, rec: ChainRecord, name: str) -> ChainScore:
     for k in range(n):
         p.update(float(rec.t_s[k]), rec.filtered[k])
         tau = fixed + float(rec.filter_delay_s[k])
-        if name == 'oracle':
-            # the oracle forecasts the model at its input stamp: the deck the legs meet is at
-            # t_k + act (the sensor and filter delays are not in its input)
-            tau = act
         fc[k] = p.predict(np.array([tau]))[0]
     t_target = rec.t_s + act
     truth = rec.truth_at(t_target)

@@ -42,7 +42,6 @@ and subscribes /deck/pose_true as well.
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from typing import Any
@@ -54,16 +53,14 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 
-from wave_predictor.ar import ArConfig
 from wave_predictor.base import Predictor, PredictorError
-from wave_predictor.fusion import FusedPredictor
 from wave_predictor.registry import (
     PREDICTORS,
     OracleScenario,
     OracleSeed,
     OracleWorld,
     PredictorNodeConfig,
-    make_predictor,
+    node_predictor,
 )
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import (
@@ -105,8 +102,6 @@ class PredictorNode(Node):
         self.cfg = _declare(self, PredictorNodeConfig)
         pcfg = _declare(self, spec.config_cls)
         extra: dict[str, Any] = {}
-        if isinstance(pcfg, ArConfig) and pcfg.max_horizon_s < self.cfg.horizon_s:
-            pcfg = dataclasses.replace(pcfg, max_horizon_s=self.cfg.horizon_s)
         if predictor == 'oracle':
             from wave_sim.sea import SeaConfig
             from wave_sim.ship import ShipConfig
@@ -126,14 +121,8 @@ class PredictorNode(Node):
                 'physics_hz': physics_hz,
                 'scenario': scenario,
             }
-        self.predictor_config = pcfg
-        self.predictor: Predictor = make_predictor(
-            predictor, self.cfg.sample_dt_s, config=pcfg, **extra
-        )
-        if self.cfg.fusion_alpha < 1.0:
-            self.predictor = FusedPredictor(
-                self.predictor, self.cfg.fusion_alpha, self.cfg.horizon_s
-            )
+        self.predictor: Predictor
+        self.predictor, self.predictor_config = node_predictor(predictor, self.cfg, pcfg, **extra)
 
         n = self.cfg.n_poses
         self._offsets_s = np.arange(n) * self.cfg.path_dt_s  # (n,) horizons [s]

@@ -9,6 +9,7 @@ from typing import Any, NamedTuple
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
 from wave_predictor.base import Predictor
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
+from wave_predictor.fusion import FusedPredictor
 from wave_predictor.mix import SkillMix
 from wave_predictor.oracle import (
     OracleConfig,
@@ -267,6 +268,23 @@ def make_predictor(name: str, sample_dt_s: float, config: Any = None, **cfg: Any
         if cfg:
             config = dataclasses.replace(config, **cfg)
     return spec.factory(float(sample_dt_s), config, **extra)
+
+
+def node_predictor(
+    name: str, settings: PredictorNodeConfig, config: Any, **extra: Any
+) -> tuple[Predictor, Any]:
+    """The predictor a node runs, and the config it runs with (pure: the node and chain-eval).
+
+    ``config`` is the predictor's own section; an AR's forecast matrix is widened to cover the
+    Path's ``horizon_s``; the predictor is built by :func:`make_predictor` (``extra`` as there) and
+    wrapped in forecast fusion when ``settings.fusion_alpha`` < 1.
+    """
+    if isinstance(config, ArConfig) and config.max_horizon_s < settings.horizon_s:
+        config = dataclasses.replace(config, max_horizon_s=settings.horizon_s)
+    p = make_predictor(name, settings.sample_dt_s, config=config, **extra)
+    if settings.fusion_alpha < 1.0:
+        p = FusedPredictor(p, settings.fusion_alpha, settings.horizon_s)
+    return p, config
 
 
 def node_parameters(name: str) -> dict[str, Any]:
