@@ -17,6 +17,8 @@ from wave_bringup.experiment import outcome_fault, verdict_line
 from wave_bringup.graph import expected_publishers, node_specs
 from wave_bringup.monitor import GraphMonitor
 from wave_bringup.orchestrator import (
+    UNKNOWN_NODE,
+    UNNAMED_GRACE_S,
     Orchestrator,
     OrchestratorError,
     RunInterrupted,
@@ -93,6 +95,44 @@ def test_rogue_publishers_and_clock_jumps_end_the_run_naming_them(tmp_path: Path
         orch._next_check = 0.0
         with pytest.raises(OrchestratorError, match=r'/clock jumped'):
             orch._check_graph(FakeMonitor(clock_fault='/clock jumped from 1 s to 1001 s'), 1.0)
+    finally:
+        orch.close()
+
+
+def test_an_unnamed_publisher_gets_a_grace_per_episode(tmp_path: Path) -> None:
+    """An endpoint seen before (or, at a killed node's lease expiry, after) its node's name is not
+    a rogue for UNNAMED_GRACE_S; a second episode later in the run gets its own grace (the CI
+    failure of a restart test: the grace of the restart's episode had been spent at start-up), and
+    an unnamed publisher that stays unnamed past the grace is a rogue."""
+    orch = make_orch(tmp_path)
+    unnamed = FakeMonitor(rogue=[f"/diagnostics is also published by node '{UNKNOWN_NODE}'"])
+    try:
+        orch._check_graph(unnamed, 1.0)  # episode 1 starts
+        orch._next_check = 0.0
+        orch._check_graph(FakeMonitor(), 1.1)  # named: the episode is over
+        assert orch._unnamed_since is None, 'the grace was not reset'
+        orch._next_check = 0.0
+        orch._check_graph(unnamed, 1.2)  # episode 2: its own grace, not episode 1's
+        assert orch.fault is None
+        orch._unnamed_since -= UNNAMED_GRACE_S + 0.1  # episode 2 has lasted past the grace
+        orch._next_check = 0.0
+        with pytest.raises(OrchestratorError, match=r'rogue publisher: /diagnostics .*UNKNOWN'):
+            orch._check_graph(unnamed, 1.3)
+    finally:
+        orch.close()
+
+
+def test_a_named_rogue_gets_no_grace_even_beside_an_unnamed_one(tmp_path: Path) -> None:
+    orch = make_orch(tmp_path)
+    both = FakeMonitor(
+        rogue=[
+            f"/diagnostics is also published by node '{UNKNOWN_NODE}'",
+            "/clock is also published by node 'x'",
+        ]
+    )
+    try:
+        with pytest.raises(OrchestratorError, match=r'rogue publisher: /diagnostics'):
+            orch._check_graph(both, 1.0)
     finally:
         orch.close()
 

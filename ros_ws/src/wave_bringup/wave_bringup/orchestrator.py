@@ -64,6 +64,9 @@ RESTARTABLE = ('hinf_filter', 'predictor')
 #: wall period of the graph checks (publishers per topic, stopped processes) [s]; a stranger that
 #: comes and goes between two checks is not seen (the range checks still hold, docs/security.md)
 CHECK_PERIOD_S = 0.1
+#: how long a publisher may stay unnamed (UNKNOWN_NODE) before it counts as a rogue [s of wall
+#: time]; every unnamed episode gets its own grace
+UNNAMED_GRACE_S = 2.0
 #: the node name rclpy reports for an endpoint whose participant's names are not known yet
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 #: a /clock step larger than this, or any step back, is a clock jump [s of sim time]
@@ -527,10 +530,14 @@ class Orchestrator:
             allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
             rogue = monitor.rogue_publishers(expected_publishers(self.cfg), allow_dupes)
             if rogue and all(UNKNOWN_NODE in line for line in rogue):
-                # its endpoint is seen before its node's name: give discovery 1 s to name it
+                # An endpoint is seen without its node's name while discovery catches up: a new
+                # process's writers before its node info, or a killed one's at its lease expiry
+                # (node info removed before the endpoints). Each episode gets UNNAMED_GRACE_S.
                 first = self._unnamed_since = self._unnamed_since or now
-                if now - first < 1.0:
+                if now - first < UNNAMED_GRACE_S:
                     rogue = []
+            else:
+                self._unnamed_since = None
             if rogue:
                 self.result['rogue_publishers'] = rogue
                 self._fail(
