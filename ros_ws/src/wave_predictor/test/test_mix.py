@@ -112,6 +112,17 @@ def test_the_mixture_refuses_what_cannot_be_scored() -> None:
         SkillMix([Biased((0, 0)), Biased((0, 0), dt=0.01)], 0.2, 5.0)
 
 
+def test_ar_short_with_a_skill_horizon_below_one_sample_is_a_config_error() -> None:
+    """The user's setting (predictor.skill_horizon_s) is refused as a ConfigError naming it, so a
+    standalone node and the CLI exit 2 with the field, not a PredictorError traceback."""
+    from wave_predictor.registry import make_predictor
+    from wavecomp_common.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r'skill_horizon_s: 0\.001 must be at least one sample'):
+        make_predictor('ar_short', 0.02, skill_horizon_s=0.001)
+    assert make_predictor('ar_short', 0.02, skill_horizon_s=0.02).horizon_s == pytest.approx(0.02)
+
+
 def test_ar_short_mixture_beats_or_matches_its_members_on_a_clipped_deck() -> None:
     """The default ar_short (10 s + 4 s ARs mixed) on a rate-limited noisy multi-tone deck, seeds
     3 and 4: its error at the skill horizon is no worse than 1.05 x the better member's (inverse-MSE

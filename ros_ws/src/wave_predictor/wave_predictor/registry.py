@@ -7,7 +7,7 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
-from wave_predictor.base import Predictor
+from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
 from wave_predictor.fusion import FusedPredictor
 from wave_predictor.mix import SkillMix
@@ -182,7 +182,10 @@ def _ar_short(dt: float, cfg: ArShortConfig) -> Predictor:
         ArPredictor(dt, dataclasses.replace(cfg, order_s=o, order=0), name=f'ar_short[{o:g} s]')
         for o in cfg.mix_orders_s
     ]
-    return SkillMix([main, *others], cfg.skill_horizon_s, cfg.skill_memory_s, name='ar_short')
+    try:
+        return SkillMix([main, *others], cfg.skill_horizon_s, cfg.skill_memory_s, name='ar_short')
+    except PredictorError as e:  # a setting that does not fit the sample rate: the user's to fix
+        raise ConfigError(str(e)) from e
 
 
 def _ls_ar(dt: float, cfg: ArConfig, training: Any = None) -> Predictor:
