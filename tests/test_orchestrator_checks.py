@@ -221,13 +221,20 @@ def test_ros_env_sets_rmw_and_discovery_whatever_the_shell_says(
 
 
 def test_outcome_verdicts() -> None:
-    """Exit-4 causes: commands out of limits at the simulator, deadline misses over the bound."""
+    """Exit-4 causes: commands out of limits at the simulator, deadline misses over the bound, a
+    predictor that faulted (its node's last /diagnostics)."""
     cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0}})
     assert outcome_fault(cfg, {'ticks': 1000, 'deadline_misses': 50}) is None  # = 5 %, bound 5 %
     miss = outcome_fault(cfg, {'ticks': 1000, 'deadline_misses': 51})
     assert miss is not None and 'exceed run.max_miss_fraction 0.05' in miss
     bad = outcome_fault(cfg, {'ticks': 1000, 'commands_out_of_limits': 3})
     assert bad is not None and bad.startswith('3 leg commands out of limits')
+    ok = {'ticks': 1000}
+    assert outcome_fault(cfg, ok, {'predictor_faults': 0}) is None
+    pf = outcome_fault(
+        cfg, ok, {'predictor_faults': 2, 'predictor_fault_first': 'x.predict: ValueError: bug'}
+    )
+    assert pf is not None and pf.startswith('the predictor faulted 2 times (first: x.predict:')
     line = verdict_line({'run_id': 'r', 'exit_code': 4, 'fault': bad})
     assert line == f'wavecomp: run r FAILED (exit 4): {bad}'
     assert verdict_line({'run_id': 'r', 'exit_code': 0}) == 'wavecomp: run r OK'

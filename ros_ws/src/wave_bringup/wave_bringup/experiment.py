@@ -43,7 +43,8 @@ def run_experiment(
       /clock jump), a node stopped answering, or sim time stalled;
     - 3: the run finished but the scoring failed;
     - 4: the run finished but was unsafe or degraded: leg commands out of limits reached the
-      simulator (rejected there), or deadline misses above ``run.max_miss_fraction``;
+      simulator (rejected there), deadline misses above ``run.max_miss_fraction``, or the
+      predictor faulted (``metrics['predictor_faults']``);
     - 128 + N: stopped by signal N (SIGINT 130, SIGTERM 143, SIGHUP 129), in order.
 
     ``launch_prefix`` maps a node role to a command that execs the node (e.g.
@@ -131,8 +132,17 @@ def run_experiment(
         )
         say(f'wavecomp: {metrics["bag_note"]}')
     said = False  # the verdict line printed (stdout, first)
+    pst = res.get('predictor_status') or {}
+    if int(
+        pst.get('predictor_faults', 0) or 0
+    ):  # issue 16: the predictor raised or returned garbage
+        metrics['predictor_faults'] = {
+            'count': int(pst['predictor_faults']),
+            'first': pst.get('predictor_fault_first'),
+            'last': pst.get('predictor_fault_last'),
+        }
     if metrics['exit_code'] == 0:
-        verdict = outcome_fault(cfg, res.get('sim_stats') or {})
+        verdict = outcome_fault(cfg, res.get('sim_stats') or {}, pst)
         if verdict:
             metrics.update({'exit_code': 4, 'fault': verdict})
     if metrics['exit_code'] in (0, 4) and cfg.run.record:
@@ -188,13 +198,18 @@ def run_experiment(
     return metrics
 
 
-def outcome_fault(cfg: ExperimentConfig, sim_stats: dict[str, Any]) -> str | None:
-    """Why a finished run is unsafe or degraded (exit 4), from wave_sim's final counters; or None.
+def outcome_fault(
+    cfg: ExperimentConfig, sim_stats: dict[str, Any], predictor_status: dict[str, Any] | None = None
+) -> str | None:
+    """Why a finished run is unsafe or degraded (exit 4), from wave_sim's final counters and the
+    predictor node's last /diagnostics; or None.
 
     ``commands_out_of_limits``: leg commands outside the leg limits that reached the simulator
     (wave_sim rejected them and held the last good one; the controller never sends one, so
     somebody else did). Deadline misses above ``run.max_miss_fraction`` of the ticks: the loop
-    ran on held commands too often to be a result.
+    ran on held commands too often to be a result. ``predictor_faults``: the predictor raised in
+    update/predict or returned a malformed forecast (its node answered those ticks by coasting or
+    with empty Paths), so the run does not measure that predictor.
     """
     bad = int(sim_stats.get(COMMANDS_OUT_OF_LIMITS, 0) or 0)
     if bad:
@@ -205,6 +220,13 @@ def outcome_fault(cfg: ExperimentConfig, sim_stats: dict[str, Any]) -> str | Non
         return (
             f'{misses} deadline misses in {ticks} ticks ({100.0 * misses / ticks:.1f} %) exceed '
             f'run.max_miss_fraction {cfg.run.max_miss_fraction:g}'
+        )
+    faults = int((predictor_status or {}).get('predictor_faults', 0) or 0)
+    if faults:
+        return (
+            f'the predictor faulted {faults} times (first: '
+            f'{(predictor_status or {}).get("predictor_fault_first")}); those ticks were answered '
+            'by coasting or with empty Paths, so the run does not measure it'
         )
     return None
 

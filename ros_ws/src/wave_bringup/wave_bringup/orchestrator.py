@@ -378,6 +378,9 @@ class Orchestrator:
             self.result['startup_wall_s'] = t_start - t_wall0
         finally:
             self.result['sim_stats'] = monitor.sim_stats
+            self.result['predictor_status'] = next(
+                (v for k, v in monitor.node_status.items() if k.lstrip('/') == 'wave_predictor'), {}
+            )
             self.result['sim_time_s'] = monitor.sim_time_s
             monitor.close()
             self.stop()

@@ -20,6 +20,8 @@ from rclpy.parameter import Parameter
 
 from wave_predictor.fusion import FusedPredictor
 from wave_predictor.nodes import NODE_NAME, PredictorNode
+from wave_predictor.persistence import PersistenceConfig, PersistencePredictor
+from wave_predictor.registry import PREDICTORS, PredictorSpec
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import (
     DATA_QOS,
@@ -424,3 +426,76 @@ def test_the_node_wraps_its_predictor_when_fusion_alpha_is_below_one(
 def test_the_node_does_not_wrap_at_fusion_alpha_one(harness: Callable[..., Harness]) -> None:
     h = harness('persistence', [Parameter('fusion_alpha', value=1.0)])
     assert not isinstance(h.node.predictor, FusedPredictor)
+
+
+class _Faulty(PersistencePredictor):
+    """Persistence with bugs at chosen sample times [s] (issue 16: a plugin's faults): ``update``
+    raises at FAIL_UPDATE; ``predict`` raises, returns NaN or returns a wrong shape when its newest
+    sample is at FAIL_PREDICT, NAN_AT or SHAPE_AT."""
+
+    FAIL_UPDATE, FAIL_PREDICT, NAN_AT, SHAPE_AT = (
+        (T0_NS + k * DT_NS) / NS for k in (20, 24, 28, 32)
+    )
+
+    def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
+        if t_s == self.FAIL_UPDATE:
+            raise RuntimeError('plugin bug in update')
+        super()._update(t_s, y, dt_s)
+
+    def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
+        out = super()._predict(horizons_s)
+        if self.t_last == self.FAIL_PREDICT:
+            raise ValueError('plugin bug in predict')
+        if self.t_last == self.NAN_AT:
+            return out * np.nan
+        if self.t_last == self.SHAPE_AT:
+            return out[:, :2]
+        return out
+
+
+def test_a_predictor_that_raises_or_returns_garbage_is_counted_and_every_tick_answered(
+    harness: Callable[..., Harness], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Exceptions in update/predict and malformed forecasts never crash the node nor reach the
+    controller: a failed update coasts on the model (its last good forecast), a failed forecast is
+    an empty Path (the controller holds); each is counted on /diagnostics at level ERROR with the
+    exception's text, and the next good sample is forecast as before."""
+    monkeypatch.setitem(
+        PREDICTORS,
+        'faulty',
+        PredictorSpec(PersistenceConfig, lambda dt, cfg: _Faulty(dt, cfg), 'test', True),
+    )
+    h = harness(
+        'faulty',
+        [Parameter('fusion_alpha', value=1.0), Parameter('diagnostics_period_s', value=0.1)],
+    )
+    paths = {k: h.send(T0_NS + k * DT_NS, *_sample(k)) for k in range(40)}
+    assert all(p is not None and _ns(p.header.stamp) == T0_NS + k * DT_NS for k, p in paths.items())
+    coast = paths[20]  # update failed: coasted from the sample of tick 19
+    assert coast is not None and len(coast.poses) > 0
+    np.testing.assert_allclose(_hrp(coast)[0], _hrp(paths[19])[0], atol=1e-12)
+    for k in (24, 28, 32):  # forecast raised / NaN / wrong shape: no forecast
+        assert paths[k] is not None and paths[k].poses == [], k
+    good = [k for k in range(40) if k not in (20, 24, 28, 32)]
+    assert all(len(paths[k].poses) == h.node.cfg.n_poses for k in good)  # type: ignore[union-attr]
+    assert np.all(np.isfinite(np.vstack([_hrp(paths[k]) for k in good])))  # type: ignore[arg-type]
+    assert h.node.predictor_faults == 4 and h.node.coasted == 1 and h.node.empty_paths == 3
+    assert h.spin_until(
+        lambda: any(
+            {kv.key: kv.value for kv in s.values}.get('predictor_faults') == '4'
+            for d in h.diag
+            for s in d.status
+        ),
+        5.0,
+    )
+    st = next(
+        s
+        for d in reversed(h.diag)
+        for s in d.status
+        if {kv.key: kv.value for kv in s.values}.get('predictor_faults') == '4'
+    )
+    vals = {kv.key: kv.value for kv in st.values}
+    assert vals['predictor_fault_first'] == 'faulty.update: RuntimeError: plugin bug in update'
+    assert 'returned shape (' in vals['predictor_fault_last']
+    levels = [s.level for d in h.diag for s in d.status if 'predictor faults' in s.message]
+    assert levels and all(lv in (b'\x02', 2) for lv in levels)

@@ -29,6 +29,14 @@ Input checks (counted by reason on /diagnostics, logged throttled, predictor sta
 * A gap longer than ``gap_reset_s`` since the last good sample re-initialises the predictor
   (``gap_resets``; said on /diagnostics at once).
 
+Predictor faults (issue 16: the node never trusts the predictor it runs): an exception in
+``update``, ``predict``, ``stats`` or ``healthy``, or a forecast that is not (n, 3) and finite,
+is caught and counted (``predictor_faults``, ``predictor_fault_first`` / ``_last`` on
+/diagnostics, level ERROR for the period; the orchestrator puts them in metrics.json and ends the
+run with exit 4). A failed ``update`` is answered as invalid input (coast, then empty Paths); a
+failed forecast with an empty Path. The lockstep tick is always answered, and the controller
+holds on an empty Path, so no fault of a predictor can move the legs outside their limits.
+
 Parameters: the node's (:class:`PredictorNodeConfig`: ``horizon_s``, ``path_dt_s``,
 ``sample_dt_s``, ``gap_reset_s``, ``coast_limit_s``, ``fusion_alpha``, ``max_abs_position_m``,
 ``max_abs_angle_rad``, ``diagnostics_period_s``) and the chosen predictor's config
@@ -44,6 +52,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -78,6 +87,8 @@ from wavecomp_common.time_utils import NS, ns_to_stamp, stamp_to_ns
 from wavecomp_common.transport import QosWatch
 
 NODE_NAME = 'wave_predictor'
+#: after the first predictor fault, log every this-many-th (all are counted)
+FAULT_LOG_EVERY = 100
 
 
 def _declare(node: Node, cls: type, prefix: str = '') -> Any:
@@ -147,6 +158,10 @@ class PredictorNode(Node):
         self._xy_yaw = np.zeros(3)  # x, y, yaw of the newest good input
         self._rej_at_last_diag = 0
         self._event = ''
+        self.predictor_faults = 0  # exceptions / malformed forecasts of the predictor (_fault)
+        self._fault_first = ''
+        self._fault_last = ''
+        self._faults_at_last_diag = 0
 
         self.qos_watch = qw = QosWatch(self)
         self.pub = qw.publisher(Path, DECK_POSE_PREDICTED)
@@ -198,17 +213,68 @@ class PredictorNode(Node):
         w0 = time.perf_counter()
         try:
             self.predictor.update(self._t_s(t_ns), hrp_of(v6))
-        except PredictorError as exc:  # defensive: the checks above should make this unreachable
-            self.rejections.reject('predictor_error', str(exc))
+        except Exception as exc:  # noqa: BLE001 - a predictor's bug is counted, never a crash
+            self._fault('update', exc)
             self._answer_from_state(t_ns)
             return
-        hrp = self.predictor.predict(self._offsets_s)
+        hrp = self._forecast(self._offsets_s)
         self._cost_us += 0.02 * ((time.perf_counter() - w0) * 1e6 - self._cost_us)
+        self._xy_yaw = np.array([v6[0], v6[1], v6[5]])
+        if (
+            hrp is None
+        ):  # the sample was taken, the forecast failed: no forecast (the controller holds)
+            self._last_ns = self._good_ns = t_ns
+            self._publish_empty(t_ns, quiet=True)
+            return
         self._last_ns = self._good_ns = t_ns
         self._gave_up = False
-        self._xy_yaw = np.array([v6[0], v6[1], v6[5]])
         self.accepted += 1
         self._publish(t_ns, hrp)
+
+    def _forecast(self, horizons_s: np.ndarray) -> np.ndarray | None:
+        """``predictor.predict(horizons_s)`` checked: (n, 3) finite [m, rad, rad]; else None, the
+        fault counted (:meth:`_fault`)."""
+        try:
+            hrp = np.asarray(self.predictor.predict(horizons_s), dtype=float)
+        except Exception as exc:  # noqa: BLE001 - a predictor's bug is counted, never a crash
+            self._fault('predict', exc)
+            return None
+        want = (len(horizons_s), 3)
+        if hrp.shape != want:
+            self._fault('predict', PredictorError(f'returned shape {hrp.shape}, expected {want}'))
+            return None
+        if not np.all(np.isfinite(hrp)):
+            self._fault('predict', PredictorError('returned non-finite forecasts'))
+            return None
+        return hrp
+
+    def _guarded(self, where: str, fn: Callable[[], Any], fallback: Any) -> Any:
+        """``fn()``, or ``fallback`` with the fault counted if it raises."""
+        try:
+            return fn()
+        except Exception as exc:  # noqa: BLE001 - a predictor's bug is counted, never a crash
+            self._fault(where, exc)
+            return fallback
+
+    def _healthy(self) -> bool:
+        return bool(self._guarded('healthy', lambda: self.predictor.healthy, False))
+
+    def _fault(self, where: str, exc: BaseException) -> None:
+        """An exception in the predictor's ``update``/``predict`` (or a malformed forecast): counted
+        (``predictor_faults`` on /diagnostics, the first and the last one as text), logged (the
+        first, then every FAULT_LOG_EVERY-th), and the tick answered as for invalid input."""
+        self.predictor_faults += 1
+        text = f'{self.predictor_name}.{where}: {type(exc).__name__}: {exc}'
+        self._fault_last = text
+        if not self._fault_first:
+            self._fault_first = text
+        if self.predictor_faults == 1 or self.predictor_faults % FAULT_LOG_EVERY == 0:
+            self.get_logger().error(
+                f'predictor fault #{self.predictor_faults} ({text}); answering by coasting or '
+                'with empty Paths (the controller holds)'
+            )
+        if self.predictor_faults == 1:  # said at once: the orchestrator sees even a last-second one
+            self._publish_diagnostics()
 
     def _answer_from_state(self, t_ns: int) -> None:
         """Answer a rejected newer sample: coast on the model, or an empty Path (see the module doc)."""
@@ -217,13 +283,17 @@ class PredictorNode(Node):
         if ahead is None or self.predictor.t_last is None or ahead > self.cfg.coast_limit_s:
             self._publish_empty(t_ns)
             return
-        hrp = self.predictor.predict(ahead + self._offsets_s)
+        hrp = self._forecast(ahead + self._offsets_s)
+        if hrp is None:
+            self._publish_empty(t_ns, quiet=True)
+            return
         self.coasted += 1
         self._publish(t_ns, hrp)
 
-    def _publish_empty(self, t_ns: int) -> None:
-        """An empty Path stamped t_ns: 'no forecast' (the controller holds on it)."""
-        if not self._gave_up:  # once per outage
+    def _publish_empty(self, t_ns: int, quiet: bool = False) -> None:
+        """An empty Path stamped t_ns: 'no forecast' (the controller holds on it). ``quiet``: the
+        cause (a predictor fault) has been logged already."""
+        if not self._gave_up and not quiet:  # once per outage
             self._gave_up = True
             self.get_logger().warning(
                 'no valid input '
@@ -271,10 +341,11 @@ class PredictorNode(Node):
     # ---------------------------------------------------------------- diagnostics
     def diagnostics_values(self) -> dict[str, object]:
         """The key/values published on /diagnostics."""
-        st = self.predictor.stats()
+        st = self._guarded('stats', self.predictor.stats, {})
         vals: dict[str, object] = {
             'predictor': self.predictor_name,
-            'healthy': self.predictor.healthy,
+            'healthy': self._healthy(),
+            'predictor_faults': self.predictor_faults,
             'accepted': self.accepted,
             'published': self.published,
             'coasted_outputs': self.coasted,
@@ -319,6 +390,9 @@ class PredictorNode(Node):
                 vals[key] = st[key]
         if self.predictor_name == 'oracle':
             vals['truth_samples'] = self.truth_samples
+        if self.predictor_faults:
+            vals['predictor_fault_first'] = self._fault_first
+            vals['predictor_fault_last'] = self._fault_last
         if self._event:
             vals['last_event'] = self._event
         return vals
@@ -327,9 +401,13 @@ class PredictorNode(Node):
         total = self.rejections.total
         new_rej = total > self._rej_at_last_diag
         self._rej_at_last_diag = total
-        healthy = self.predictor.healthy
-        level = 1 if (new_rej or not healthy or self._event) else 0
+        healthy = self._healthy()
+        new_faults = self.predictor_faults - self._faults_at_last_diag
+        self._faults_at_last_diag = self.predictor_faults
+        level = 2 if new_faults else 1 if (new_rej or not healthy or self._event) else 0
         parts = []
+        if new_faults:
+            parts.append(f'{new_faults} predictor faults in the last period ({self._fault_last})')
         if self._event:
             parts.append(self._event)
         if not healthy:
