@@ -216,6 +216,61 @@ def cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def predictor_listing(verbose: bool = True) -> tuple[str, int]:
+    """The text of ``wavecomp predictors`` and its exit code (1 if an installed plugin is broken).
+
+    Every built-in and installed predictor: name, where it comes from, summary and (``verbose``)
+    its parameters, ``--set predictor.<name>.<field>=`` keys, with default, range and meaning.
+    """
+    import dataclasses
+
+    from wave_bringup.config import PLUGIN_ERRORS, RunConfig
+    from wave_predictor.registry import (
+        ENTRY_POINT_GROUP,
+        PluginError,
+        plugin_problems,
+        predictor_names,
+        predictor_spec,
+    )
+    from wavecomp_common.config import describe
+
+    lines: list[str] = []
+    broken = dict(plugin_problems())
+    default = RunConfig().predictor
+    for name in predictor_names(node_only=False):
+        try:
+            spec = predictor_spec(name)
+        except PluginError as exc:
+            broken[name] = PLUGIN_ERRORS.get(name, str(exc))
+            continue
+        tags = [spec.origin] + (['the default'] if name == default else [])
+        tags += [] if spec.node else ['offline only (no node)']
+        lines.append(f'{name}  [{", ".join(tags)}]')
+        lines.append(f'    {spec.summary}')
+        if verbose:
+            for f in dataclasses.fields(spec.config_cls):
+                d = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+                doc = f.metadata.get('doc', '')
+                lines.append(
+                    f'    predictor.{name}.{f.name} = {d!r}  ({describe(spec.config_cls, f.name)})'
+                    + (f'  {doc}' if doc else '')
+                )
+    for name, why in sorted(broken.items()):
+        lines.append(f'{name}  [BROKEN plugin: cannot be used]')
+        lines.append(f'    {why}')
+    lines.append(
+        f'Plugins: entry points in the group {ENTRY_POINT_GROUP!r} (docs/predictor_api.md); '
+        'settings common to every predictor are predictor.<field> (wavecomp config --annotated).'
+    )
+    return '\n'.join(lines), int(bool(broken))
+
+
+def cmd_predictors(args: argparse.Namespace) -> int:
+    text, code = predictor_listing(verbose=not args.brief)
+    print(text)
+    return code
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from wave_bringup.bench import main as bench_main
 
@@ -323,6 +378,17 @@ def build_parser() -> argparse.ArgumentParser:
         '--annotated', action='store_true', help='comment every key with its unit and allowed range'
     )
     c.set_defaults(func=cmd_config)
+
+    lp = sub.add_parser(
+        'predictors',
+        help='list the built-in and installed (plugin) predictors with their parameters',
+        description='List every predictor a run, compare, predict-eval or replay-predict can name: '
+        'the built-ins and the installed plugins (entry point group wavecomp.predictors), where '
+        'each comes from, its summary and its parameters (--set predictor.<name>.<field>=...). '
+        'Exit 1 if an installed plugin cannot be used (it is listed with the reason).',
+    )
+    lp.add_argument('--brief', action='store_true', help='names and summaries only')
+    lp.set_defaults(func=cmd_predictors)
 
     from wave_bringup.bench import add_arguments as bench_arguments  # lazy, like the config
 

@@ -11,6 +11,7 @@ key path, the value and the allowed range.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import hashlib
 import json
 import re
@@ -30,7 +31,12 @@ from wave_predictor.ar import ArConfig, ArShortConfig
 from wave_predictor.fft_kalman import FftKalmanConfig
 from wave_predictor.oracle import OracleConfig
 from wave_predictor.persistence import PersistenceConfig
-from wave_predictor.registry import PredictorSettings
+from wave_predictor.registry import (
+    PluginError,
+    PredictorSettings,
+    load_plugin,
+    plugin_entry_points,
+)
 from wave_sim.actuator import ActuatorConfig
 from wave_sim.faults import FaultConfig
 from wave_sim.run_config import SimRunConfig
@@ -49,7 +55,11 @@ from wavecomp_common.config import (
     validate,
 )
 
-PREDICTOR_NAMES = ('ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle')
+BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle')
+#: what ``run.predictor`` may name: the built-ins, then the installed predictor plugins
+PREDICTOR_NAMES = (*BUILTIN_PREDICTORS, *sorted(plugin_entry_points()))
+#: installed plugins that cannot be used, name → why (a run that names one stops with exit 2)
+PLUGIN_ERRORS: dict[str, str] = {}
 
 
 class ExperimentError(ConfigError):
@@ -149,6 +159,32 @@ class PredictorSection(PredictorSettings):
     ar_short: ArShortConfig = section(ArShortConfig)
     persistence: PersistenceConfig = section(PersistenceConfig)
     oracle: OracleConfig = section(OracleConfig)
+
+
+def _with_plugin_sections(base: type) -> type:
+    """``base`` plus a section ``predictor.<name>`` per installed plugin that imports, holding
+    its ``config_cls`` (so its fields are YAML keys, ``--set predictor.<name>.<field>=`` keys and
+    its node's ROS parameters, validated like every other); the others go to PLUGIN_ERRORS."""
+    extra = []
+    for name in sorted(plugin_entry_points()):
+        try:
+            cls = load_plugin(name).config_cls
+        except PluginError as exc:
+            PLUGIN_ERRORS[name] = str(exc)
+            continue
+        extra.append((name, cls, section(cls)))
+    if not extra:
+        return base
+    return dataclasses.make_dataclass(
+        base.__name__,
+        extra,
+        bases=(base,),
+        frozen=True,
+        namespace={'__doc__': base.__doc__, '__module__': __name__},
+    )
+
+
+PredictorSection = _with_plugin_sections(PredictorSection)  # type: ignore[misc]
 
 
 @dataclass(frozen=True)
@@ -334,6 +370,8 @@ def load_config(
 def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
     """Validate a nested mapping into an :class:`ExperimentConfig` (cross-section checks too)."""
     cfg = from_mapping(ExperimentConfig, data)
+    if cfg.run.predictor in PLUGIN_ERRORS:
+        raise PluginError(f'run.predictor: {PLUGIN_ERRORS[cfg.run.predictor]}')
     dt = 1.0 / cfg.run.control_rate_hz
     sub = cfg.world.physics_hz * dt
     if abs(sub - round(sub)) > 1e-9:

@@ -495,7 +495,9 @@ def test_a_predictor_that_raises_or_returns_garbage_is_counted_and_every_tick_an
         if {kv.key: kv.value for kv in s.values}.get('predictor_faults') == '4'
     )
     vals = {kv.key: kv.value for kv in st.values}
-    assert vals['predictor_fault_first'] == 'faulty.update: RuntimeError: plugin bug in update'
+    assert vals['predictor_fault_first'].startswith(
+        'faulty.update: RuntimeError: plugin bug in update (in _update, test_nodes.py:'
+    )
     assert 'returned shape (' in vals['predictor_fault_last']
     levels = [s.level for d in h.diag for s in d.status if 'predictor faults' in s.message]
     assert levels and all(lv in (b'\x02', 2) for lv in levels)

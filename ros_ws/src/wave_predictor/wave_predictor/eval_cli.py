@@ -36,7 +36,7 @@ from wave_predictor.evaluate import (
     retime,
     truncate,
 )
-from wave_predictor.registry import PREDICTORS
+from wave_predictor.registry import predictor_names
 from wave_predictor.scoring import write_json
 from wavecomp_common.config import ConfigError
 
@@ -94,7 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--predictor',
         default='fft_kalman,ar,persistence',
-        help=f'comma-separated names from: {", ".join(PREDICTORS)} (default %(default)s)',
+        help='comma-separated names from: '
+        + ', '.join(predictor_names(node_only=False))
+        + ' (installed plugins too; `wavecomp predictors`) (default %(default)s)',
     )
     p.add_argument(
         '--horizons',
@@ -165,10 +167,11 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     names = [n.strip() for n in args.predictor.split(',') if n.strip()]
     try:
-        unknown = [n for n in names if n not in PREDICTORS]
+        known = predictor_names(node_only=False)
+        unknown = [n for n in names if n not in known]
         if unknown or not names:
             raise EvalError(
-                f'unknown predictor(s) {", ".join(unknown) or "(none)"}; known: {", ".join(PREDICTORS)}'
+                f'unknown predictor(s) {", ".join(unknown) or "(none)"}; known: {", ".join(known)}'
             )
         overrides = _overrides(args.set)
         record = load_input(

@@ -50,8 +50,10 @@ and subscribes /deck/pose_true as well.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+import traceback
 from collections.abc import Callable
 from typing import Any
 
@@ -64,12 +66,13 @@ from scipy.spatial.transform import Rotation
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.registry import (
-    PREDICTORS,
     OracleScenario,
     OracleSeed,
     OracleWorld,
     PredictorNodeConfig,
     node_predictor,
+    predictor_names,
+    predictor_spec,
 )
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import (
@@ -104,9 +107,9 @@ class PredictorNode(Node):
 
     def __init__(self, predictor: str = 'fft_kalman', **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        spec = PREDICTORS.get(predictor)
-        if spec is None or not spec.node:
-            known = ', '.join(k for k, v in PREDICTORS.items() if v.node)
+        spec = predictor_spec(predictor)  # built-in or plugin (ConfigError/PluginError: exit 2)
+        if not spec.node:
+            known = ', '.join(predictor_names())
             msg = f'unknown predictor node {predictor!r}; known: {known}'
             raise ConfigError(msg)
         self.predictor_name = predictor
@@ -265,6 +268,9 @@ class PredictorNode(Node):
         first, then every FAULT_LOG_EVERY-th), and the tick answered as for invalid input."""
         self.predictor_faults += 1
         text = f'{self.predictor_name}.{where}: {type(exc).__name__}: {exc}'
+        tb = traceback.extract_tb(exc.__traceback__)
+        if tb:  # where it was raised (a wrapper's update may run the plugin's predict)
+            text += f' (in {tb[-1].name}, {os.path.basename(tb[-1].filename)}:{tb[-1].lineno})'
         self._fault_last = text
         if not self._fault_first:
             self._fault_first = text

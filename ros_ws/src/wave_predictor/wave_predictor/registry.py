@@ -1,8 +1,20 @@
-"""Predictor registry: one name per predictor, its config dataclass and its factory."""
+"""Predictor registry: one name per predictor, its config dataclass and its factory.
+
+Built-in predictors are in :data:`PREDICTORS`; installed packages add their own through the entry
+point group ``wavecomp.predictors`` (:data:`ENTRY_POINT_GROUP`, docs/predictor_api.md): the entry
+point's name is the predictor's name, its object a subclass of :class:`~wave_predictor.base.Predictor`
+built as ``Cls(sample_dt_s)``, or ``Cls(sample_dt_s, config)`` when the class names a config
+dataclass in ``config_cls`` (fields made with :func:`wavecomp_common.config.param`). Every lookup by
+name goes through :func:`predictor_spec`, so every command that takes a predictor name finds them.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import importlib.metadata
+import inspect
+import keyword
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -131,6 +143,115 @@ class PredictorSpec(NamedTuple):
     factory: Callable[..., Predictor]
     summary: str
     node: bool  # has a ROS node executable
+    origin: str = 'built-in'  # or the plugin's 'distribution version (entry point value)'
+
+
+#: entry-point group of predictor plugins (``[project.entry-points."wavecomp.predictors"]``)
+ENTRY_POINT_GROUP = 'wavecomp.predictors'
+
+
+class PluginError(ConfigError):
+    """A predictor plugin that cannot be used: it does not import, or is not a Predictor class."""
+
+
+@dataclasses.dataclass(frozen=True)
+class NoConfig:
+    """Config of a plugin that declares no ``config_cls``: no parameters of its own."""
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@functools.cache
+def plugin_entry_points() -> dict[str, importlib.metadata.EntryPoint]:
+    """Installed predictor plugins by name (nothing imported). A name that is a built-in's, or
+    not a Python identifier (it names a config section), is left out: :func:`plugin_problems`."""
+    out = {}
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name not in PREDICTORS and ep.name.isidentifier() and not keyword.iskeyword(ep.name):
+            out.setdefault(ep.name, ep)
+    return out
+
+
+def plugin_problems() -> dict[str, str]:
+    """Installed entry points of the group that cannot be predictors, name → why (for listings)."""
+    out = {}
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name in PREDICTORS:
+            out[ep.name] = f'entry point {ep.value!r} is refused: {ep.name!r} is a built-in name'
+        elif not ep.name.isidentifier() or keyword.iskeyword(ep.name):
+            out[ep.name] = (
+                f'entry point {ep.value!r} is refused: {ep.name!r} is not a Python identifier '
+                '(it names the config section predictor.<name>)'
+            )
+    return out
+
+
+def _dist(ep: importlib.metadata.EntryPoint) -> str:
+    """'name version' of the distribution that declares ``ep``."""
+    dist = getattr(ep, 'dist', None)
+    return f'{dist.name} {dist.version}' if dist is not None else 'unknown distribution'
+
+
+@functools.cache
+def load_plugin(name: str) -> PredictorSpec:
+    """Import plugin ``name`` and check it; :class:`PluginError` naming the entry point if it
+    does not import or is not a Predictor subclass with a valid ``config_cls``."""
+    ep = plugin_entry_points().get(name)
+    if ep is None:
+        msg = f'no predictor plugin {name!r} is installed (entry point group {ENTRY_POINT_GROUP})'
+        raise PluginError(msg)
+    where = f'predictor plugin {name!r} (entry point {ep.value!r} of {_dist(ep)})'
+    try:
+        obj = ep.load()
+    except Exception as exc:  # noqa: BLE001 - any import failure of foreign code is reported
+        msg = f'{where} does not import: {type(exc).__name__}: {exc}'
+        raise PluginError(msg) from exc
+    if not (inspect.isclass(obj) and issubclass(obj, Predictor)) or inspect.isabstract(obj):
+        msg = f'{where} is {obj!r}, not a concrete subclass of wave_predictor.base.Predictor'
+        raise PluginError(msg)
+    cfg_cls = getattr(obj, 'config_cls', None)
+    if cfg_cls is not None and not (inspect.isclass(cfg_cls) and dataclasses.is_dataclass(cfg_cls)):
+        msg = f'{where}: config_cls must be a dataclass (fields made with param()), got {cfg_cls!r}'
+        raise PluginError(msg)
+    if cfg_cls is not None:
+        try:
+            cfg_cls()
+        except Exception as exc:  # noqa: BLE001 - its defaults must be valid
+            msg = f'{where}: config_cls() with its defaults fails: {type(exc).__name__}: {exc}'
+            raise PluginError(msg) from exc
+
+    def factory(dt: float, cfg: Any) -> Predictor:
+        p = obj(dt) if cfg_cls is None else obj(dt, cfg)
+        if not getattr(p, 'name', ''):
+            p.name = name
+        return p
+
+    summary = (inspect.getdoc(obj) or '').strip().splitlines()
+    return PredictorSpec(
+        cfg_cls or NoConfig,
+        factory,
+        summary[0] if summary else '(no docstring)',
+        True,
+        f'plugin: {_dist(ep)} ({ep.value})',
+    )
+
+
+def predictor_spec(name: str) -> PredictorSpec:
+    """The spec of a built-in or installed predictor; ConfigError naming the known ones."""
+    spec = PREDICTORS.get(name)
+    if spec is not None:
+        return spec
+    if name in plugin_entry_points():
+        return load_plugin(name)
+    msg = f'unknown predictor {name!r}; known: {", ".join(predictor_names(node_only=False))}'
+    raise ConfigError(msg)
+
+
+def predictor_names(node_only: bool = True) -> tuple[str, ...]:
+    """Built-in (with a node, unless ``node_only`` is False) and installed plugin names."""
+    builtin = [k for k, v in PREDICTORS.items() if v.node or not node_only]
+    return (*builtin, *sorted(plugin_entry_points()))
 
 
 def _oracle(
@@ -245,7 +366,8 @@ def make_predictor(name: str, sample_dt_s: float, config: Any = None, **cfg: Any
     """Build a registered predictor.
 
     Args:
-        name: 'fft_kalman', 'ar', 'persistence', 'oracle' or 'ls_ar_ref'.
+        name: 'fft_kalman', 'ar', 'ar_short', 'persistence', 'oracle', 'ls_ar_ref' or an
+            installed plugin's name (:func:`predictor_spec`).
         sample_dt_s: nominal input period [s].
         config: a ready config dataclass of the predictor (else defaults).
         **cfg: config field overrides (e.g. ``window_s=120``), plus for 'oracle'
@@ -257,10 +379,7 @@ def make_predictor(name: str, sample_dt_s: float, config: Any = None, **cfg: Any
     Raises:
         ConfigError: unknown name, unknown field or out-of-range value.
     """
-    spec = PREDICTORS.get(name)
-    if spec is None:
-        msg = f'unknown predictor {name!r}; known: {", ".join(PREDICTORS)}'
-        raise ConfigError(msg)
+    spec = predictor_spec(name)
     extra = {k: cfg.pop(k) for k in list(cfg) if k in _EXTRA.get(name, ())}
     if config is None:
         config = from_mapping(spec.config_cls, cfg, name)
@@ -299,9 +418,9 @@ def node_parameters(name: str) -> dict[str, Any]:
     ``sim.scenario``/``sim.step_height_m``/``sim.step_time_s`` (:class:`OracleScenario`), and
     ``seed``. Pure (no rclpy): for params files and the orchestrator.
     """
-    spec = PREDICTORS.get(name)
-    if spec is None or not spec.node:
-        msg = f'unknown predictor node {name!r}'
+    spec = predictor_spec(name)
+    if not spec.node:
+        msg = f'predictor {name!r} has no node (offline evaluation only)'
         raise ConfigError(msg)
     out = flatten(PredictorNodeConfig())
     out.update(flatten(spec.config_cls()))
