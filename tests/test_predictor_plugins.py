@@ -239,3 +239,52 @@ def test_a_plugin_that_does_not_import_stops_the_run_before_anything_starts(
     assert "predictor plugin 'bad_import'" in first
     assert "'wavecomp_test_not_there:Predictor'" in first and 'ModuleNotFoundError' in first
     assert not any(tmp_path.iterdir())  # no run directory: nothing was started
+
+
+EXTERNAL = ROOT / 'examples' / 'external_predictor' / 'trend_predictor_node.py'
+
+
+def test_an_external_predictor_node_runs_as_the_graphs_predictor(tmp_path: Path) -> None:
+    """--predictor-command: the example rclpy node (topic contract only, no wavecomp import) is
+    started with the predictor's params file and renamed wave_predictor; the run passes every
+    check of the orchestrator (heartbeat on /diagnostics, publishers by node name), answers every
+    tick and its forecast drives the legs."""
+    cmd = f'{sys.executable} {EXTERNAL}'
+    r = wavecomp(
+        ['run', '--predictor-command', cmd, '--duration', '6', '--set', 'run.warmup_s=1',
+         '--no-report', '--quiet', '--out', str(tmp_path), '--run-id', 'ext'],
+        '',
+    )  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / 'ext' / 'metrics.json').read_text())
+    assert m['predictor'] == 'external' and m['deadline_misses'] == 0
+    assert m['legs']['commands_out_of_limits'] == 0
+    assert m['prediction']['nrmse']['heave'] < 1.0 and m['reduction_pct']['heave'] > 0.0
+    cfg = yaml.safe_load((tmp_path / 'ext' / 'config.yaml').read_text())
+    assert cfg['run']['predictor_command'] == cmd
+    log = (tmp_path / 'ext' / 'logs' / 'predictor.log').read_text()
+    assert 'Traceback' not in log
+
+
+@pytest.mark.parametrize(
+    ('sets', 'message'),
+    [
+        (['run.predictor=external'], "run.predictor 'external' needs run.predictor_command"),
+        (['run.predictor_command=ls'], "run.predictor must be 'external' (got 'ar_short')"),
+        (
+            ['run.predictor=external', 'run.predictor_command=/no/such/predictor --x'],
+            "run.predictor_command: '/no/such/predictor' is not an executable",
+        ),
+        (['run.predictor=external', "run.predictor_command=ls 'unclosed"], 'is not a command line'),
+    ],
+)
+def test_an_external_predictor_setting_that_cannot_work_is_refused(
+    sets: list[str], message: str
+) -> None:
+    from wave_bringup.cli import _parse_set
+    from wave_bringup.config import load_config
+    from wavecomp_common.config import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        load_config(None, _parse_set(sets))
+    assert message in str(info.value)

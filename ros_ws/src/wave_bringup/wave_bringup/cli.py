@@ -99,6 +99,9 @@ def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
         v = getattr(args, flag, None)
         if v is not None:
             run[key] = v
+    if getattr(args, 'predictor_command', None):
+        run['predictor_command'] = args.predictor_command
+        run.setdefault('predictor', 'external')
     if args.sea_state is not None:
         sea = o.setdefault('sea', {})
         if not isinstance(sea, dict):
@@ -344,6 +347,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument('--sea-state', help="sea preset: 'beaufort_4' (or 4, b4), 'wmo_3', ...")
     r.add_argument(
         '--predictor', help=' | '.join(PREDICTOR_NAMES) + f' (default {RunConfig().predictor})'
+    )
+    r.add_argument(
+        '--predictor-command',
+        metavar='"CMD ..."',
+        help="run this command as the graph's predictor process (any language; it gets the "
+        'params file, the ROS arguments and -r __node:=wave_predictor): sets run.predictor '
+        "'external' and run.predictor_command (docs/predictor_api.md §6)",
     )
     r.add_argument('--duration', type=float, help='sim time [s]')
     r.add_argument('--seed', type=int, help='seed of every random generator')

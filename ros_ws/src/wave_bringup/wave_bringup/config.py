@@ -15,6 +15,8 @@ import dataclasses
 import hashlib
 import json
 import re
+import shlex
+import shutil
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,8 +58,10 @@ from wavecomp_common.config import (
 )
 
 BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle')
-#: what ``run.predictor`` may name: the built-ins, then the installed predictor plugins
-PREDICTOR_NAMES = (*BUILTIN_PREDICTORS, *sorted(plugin_entry_points()))
+#: ``run.predictor`` of a run whose predictor process is ``run.predictor_command`` (any language)
+EXTERNAL_PREDICTOR = 'external'
+#: what ``run.predictor`` may name: the built-ins, the installed predictor plugins, 'external'
+PREDICTOR_NAMES = (*BUILTIN_PREDICTORS, *sorted(plugin_entry_points()), EXTERNAL_PREDICTOR)
 #: installed plugins that cannot be used, name → why (a run that names one stops with exit 2)
 PLUGIN_ERRORS: dict[str, str] = {}
 
@@ -77,7 +81,19 @@ class RunConfig(SimRunConfig):
         choices=('reliable', 'best_effort'),
         doc='QoS reliability of every data topic (the recorder adapts to it)',
     )
-    predictor: str = param('ar_short', choices=PREDICTOR_NAMES, doc='predictor executable to run')
+    predictor: str = param(
+        'ar_short',
+        choices=PREDICTOR_NAMES,
+        doc="predictor to run (built-in or plugin: `wavecomp predictors`; 'external': "
+        'run.predictor_command)',
+    )
+    predictor_command: str = param(
+        '',
+        doc="with run.predictor 'external': the command line (shell words) of the graph's "
+        'predictor process, in any language; started like a built-in one (same params file, '
+        'environment and domain) with --ros-args --params-file FILE -r __node:=wave_predictor '
+        'appended (docs/predictor_api.md §6)',
+    )
     record: bool = param(True, doc='record every topic to an MCAP bag')
     report: bool = param(True, doc='render the HTML report at the end of the run')
     startup_timeout_s: float = param(60.0, 1.0, 600.0, 's', 'wall time for the graph to come up')
@@ -367,11 +383,39 @@ def load_config(
     return build_config(data)
 
 
+def predictor_command(run: RunConfig) -> list[str]:
+    """``run.predictor_command`` as argv (shell words), [] when not set."""
+    return shlex.split(run.predictor_command) if run.predictor_command.strip() else []
+
+
+def _check_predictor_command(run: RunConfig) -> None:
+    """'external' and run.predictor_command go together; the command must parse and exist."""
+    external = run.predictor == EXTERNAL_PREDICTOR
+    try:
+        argv = predictor_command(run)
+    except ValueError as exc:
+        msg = f'run.predictor_command: {run.predictor_command!r} is not a command line: {exc}'
+        raise ExperimentError(msg) from None
+    if external and not argv:
+        msg = "run.predictor 'external' needs run.predictor_command (the predictor's command line)"
+        raise ExperimentError(msg)
+    if argv and not external:
+        msg = (
+            f"run.predictor_command is set, so run.predictor must be 'external' (got "
+            f'{run.predictor!r}); wavecomp run --predictor-command sets both'
+        )
+        raise ExperimentError(msg)
+    if argv and shutil.which(argv[0]) is None:
+        msg = f'run.predictor_command: {argv[0]!r} is not an executable found on PATH or by path'
+        raise ExperimentError(msg)
+
+
 def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
     """Validate a nested mapping into an :class:`ExperimentConfig` (cross-section checks too)."""
     cfg = from_mapping(ExperimentConfig, data)
     if cfg.run.predictor in PLUGIN_ERRORS:
         raise PluginError(f'run.predictor: {PLUGIN_ERRORS[cfg.run.predictor]}')
+    _check_predictor_command(cfg.run)
     dt = 1.0 / cfg.run.control_rate_hz
     sub = cfg.world.physics_hz * dt
     if abs(sub - round(sub)) > 1e-9:

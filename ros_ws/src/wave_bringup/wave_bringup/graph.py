@@ -17,7 +17,7 @@ from typing import Any
 
 from hinf_filter.design import filter_delay_s
 from hinf_filter.node_config import HinfNodeConfig
-from wave_bringup.config import ExperimentConfig, config_hash
+from wave_bringup.config import ExperimentConfig, config_hash, predictor_command
 from wave_predictor.registry import PredictorSettings
 from wave_sim.run_config import SimRunConfig
 from wave_sim.ship import DeckMotionModel
@@ -41,6 +41,9 @@ class NodeSpec:
     params: dict[str, Any] = field(default_factory=dict)
     use_sim_time: bool = True
     args: tuple[str, ...] = ()  # command-line arguments before --ros-args
+    #: a command run instead of ``python -m module args`` (an external predictor,
+    #: run.predictor_command); --ros-args, the params file and ``-r __node:=node_name`` follow it
+    command: tuple[str, ...] = ()
 
 
 def dominant_omega0(cfg: ExperimentConfig) -> float:
@@ -135,9 +138,11 @@ def node_specs(
         )
 
     pred = {**flatten_fields(cfg.predictor, PredictorSettings), 'sample_dt_s': dt}
-    pred.update(predictor_params(cfg))
-    pred.update(band_limits(cfg))
-    pred.update(skill_horizon(cfg))
+    external = predictor_command(cfg.run)
+    if not external:  # an external predictor gets the shared settings only
+        pred.update(predictor_params(cfg))
+        pred.update(band_limits(cfg))
+        pred.update(skill_horizon(cfg))
 
     ctrl_cfg = flatten(cfg.controller, 'controller.')
     ctrl_cfg.update({f'controller.{k}': v for k, v in lead_time_parts(cfg).items()})
@@ -182,9 +187,10 @@ def node_specs(
             'predictor',
             'wave_predictor',
             PREDICTOR_MODULE,
-            f'{name}_main',
+            'main',
             pred,
             args=('--predictor', name),
+            command=tuple(external),
         ),
         NodeSpec('hinf_filter', 'hinf_filter', filt_spec[0], filt_spec[1], filt, args=filt_spec[2]),
         NodeSpec(
@@ -204,7 +210,7 @@ def band_limits(cfg: ExperimentConfig) -> dict[str, Any]:
     """
     from hinf_filter.design import pass_band_max_hz
 
-    section = getattr(cfg.predictor, cfg.run.predictor)
+    section = getattr(cfg.predictor, cfg.run.predictor, None)  # None: an external predictor
     if not hasattr(section, 'f_max_hz'):
         return {}
     return {'f_max_hz': min(section.f_max_hz, pass_band_max_hz(filter_design(cfg)))}
@@ -213,7 +219,7 @@ def band_limits(cfg: ExperimentConfig) -> dict[str, Any]:
 def skill_horizon(cfg: ExperimentConfig) -> dict[str, Any]:
     """A predictor that scores itself at one horizon (``skill_horizon_s``: ar_short's mixture)
     is scored at the controller's lead time, the sum of :func:`lead_time_parts` (issue 13)."""
-    section = getattr(cfg.predictor, cfg.run.predictor)
+    section = getattr(cfg.predictor, cfg.run.predictor, None)  # None: an external predictor
     if not hasattr(section, 'skill_horizon_s'):
         return {}
     return {'skill_horizon_s': sum(lead_time_parts(cfg).values())}
@@ -434,6 +440,11 @@ def node_class(spec: NodeSpec) -> type:
         from wave_bringup.fault_wrap import factory
 
         return factory(spec.args[1], spec.args[3])  # type: ignore[return-value]
+    if spec.command:
+        msg = (
+            f'{spec.role} runs the external command {" ".join(spec.command)!r}: multi-process only'
+        )
+        raise LookupError(msg)
     if spec.role == 'predictor':
         import functools
 

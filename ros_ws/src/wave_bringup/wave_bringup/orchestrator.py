@@ -322,16 +322,14 @@ class Orchestrator:
         log_file = open(log_path, 'ab')  # noqa: SIM115 - closed in stop()
         # a launch prefix (ROS launch's ``launch-prefix``) must exec the command in the same process
         # (``ip netns exec NS``, ``taskset -c 1``, ``nice``), so the pid signalled is the node's
-        cmd = [
-            *self.launch_prefix.get(spec.role, []),
-            sys.executable,
-            '-m',
-            spec.module,
-            *spec.args,
-            '--ros-args',
-            '--params-file',
-            str(self.run_dir / 'params' / f'{spec.role}.yaml'),
-        ]
+        params_file = str(self.run_dir / 'params' / f'{spec.role}.yaml')
+        if spec.command:  # an external node: its command, its name set by remapping
+            node = [*spec.command, '--ros-args', '--params-file', params_file]
+            node += ['-r', f'__node:={spec.node_name}']
+        else:
+            node = [sys.executable, '-m', spec.module, *spec.args]
+            node += ['--ros-args', '--params-file', params_file]
+        cmd = [*self.launch_prefix.get(spec.role, []), *node]
         env = ros_env(self.domain.domain_id, self.cfg.run.discovery_range)
         env.update(self.extra_env)
         if self._lifeline is None:
