@@ -288,3 +288,66 @@ def test_an_external_predictor_setting_that_cannot_work_is_refused(
     with pytest.raises(ConfigError) as info:
         load_config(None, _parse_set(sets))
     assert message in str(info.value)
+
+
+SLOPPY_NODE = '''
+import sys
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def main():
+    rclpy.init(args=sys.argv)
+    node = rclpy.create_node('sloppy')
+    pub = node.create_publisher(Path, '/deck/pose_predicted', QOS)
+
+    def on_pose(msg):  # answers everything, stale stamps too, in the wrong frame, 5 poses
+        out = Path()
+        out.header.frame_id = 'map'
+        out.header.stamp = msg.header.stamp
+        out.poses = [PoseStamped(header=msg.header, pose=msg.pose) for _ in range(5)]
+        pub.publish(out)
+
+    node.create_subscription(PoseStamped, '/deck/pose_filtered', on_pose, QOS)
+    try:
+        rclpy.spin(node)
+    except Exception:
+        pass
+    rclpy.try_shutdown()
+
+
+main()
+'''
+
+
+def test_check_predictor_passes_the_examples_and_names_what_a_sloppy_node_breaks(
+    plugin_paths: dict[str, str], tmp_path: Path
+) -> None:
+    """The external example and the installed plugin pass every row; a node that answers stale
+    stamps, in frame 'map', with 5 poses copied from the input (NaN and zero quaternions too) and
+    no /diagnostics fails exactly those rows (exit 1)."""
+    r = wavecomp(['check-predictor', '--command', f'{sys.executable} {EXTERNAL}'], '')
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert '13/13 checks passed' in r.stdout
+    r = wavecomp(['check-predictor', 'damped_trend', '--warmup', '100'], plugin_paths['example'])
+    assert r.returncode == 0, r.stdout + r.stderr
+    sloppy = tmp_path / 'sloppy.py'
+    sloppy.write_text(SLOPPY_NODE)
+    r = wavecomp(
+        ['check-predictor', '--command', f'{sys.executable} {sloppy}', '--warmup', '60'], ''
+    )
+    assert r.returncode == 1, r.stdout + r.stderr
+    failed = {line.split('  ')[2] for line in r.stdout.splitlines() if line.startswith('  FAIL')}
+    assert failed == {
+        'frame world, 21 poses per Path',
+        'pose i stamped t + i·path_dt_s',
+        'NaN input answered (coast or empty Path)',  # with its NaN pose copied into the Path
+        'zero-quaternion input answered',
+        'out-of-order stamp not answered',
+        'duplicate stamp not answered',
+        'heartbeat on /diagnostics as /wave_predictor',
+    }, r.stdout

@@ -314,6 +314,11 @@ DELEGATED = {
         'main',
         'score filters and predictors open-loop on the deck as the graph sees it (no ROS)',
     ),
+    'check-predictor': (
+        'wave_bringup.check_predictor',
+        'main',
+        'check a predictor (NAME or --command CMD) against the predictor contract',
+    ),
     'compare': (
         'wave_bringup.compare',
         'compare_main',

@@ -240,6 +240,21 @@ def _represent_str(dumper: yaml.SafeDumper, value: str) -> yaml.ScalarNode:
 _QuotedStrings.add_representer(str, _represent_str)
 
 
+def node_command(spec: NodeSpec, params_file: Path) -> list[str]:
+    """argv of a node process: ``python -m module args --ros-args --params-file F``, or for an
+    external node (``spec.command``) its command, the same ROS arguments and ``-r __node:=NAME``."""
+    if spec.command:
+        return [*spec.command, '--ros-args', '--params-file', str(params_file), '-r',
+                f'__node:={spec.node_name}']  # fmt: skip
+    return [sys.executable, '-m', spec.module, *spec.args, '--ros-args', '--params-file',
+            str(params_file)]  # fmt: skip
+
+
+def write_params_file(path: Path, spec: NodeSpec) -> None:
+    """The ROS params file of ``spec``'s node (its parameters and ``use_sim_time``)."""
+    _params_file(path, spec.node_name, spec)
+
+
 def _params_file(path: Path, node_name: str, spec: NodeSpec) -> None:
     params = dict(spec.params)
     params['use_sim_time'] = spec.use_sim_time
@@ -322,14 +337,8 @@ class Orchestrator:
         log_file = open(log_path, 'ab')  # noqa: SIM115 - closed in stop()
         # a launch prefix (ROS launch's ``launch-prefix``) must exec the command in the same process
         # (``ip netns exec NS``, ``taskset -c 1``, ``nice``), so the pid signalled is the node's
-        params_file = str(self.run_dir / 'params' / f'{spec.role}.yaml')
-        if spec.command:  # an external node: its command, its name set by remapping
-            node = [*spec.command, '--ros-args', '--params-file', params_file]
-            node += ['-r', f'__node:={spec.node_name}']
-        else:
-            node = [sys.executable, '-m', spec.module, *spec.args]
-            node += ['--ros-args', '--params-file', params_file]
-        cmd = [*self.launch_prefix.get(spec.role, []), *node]
+        params_file = self.run_dir / 'params' / f'{spec.role}.yaml'
+        cmd = [*self.launch_prefix.get(spec.role, []), *node_command(spec, params_file)]
         env = ros_env(self.domain.domain_id, self.cfg.run.discovery_range)
         env.update(self.extra_env)
         if self._lifeline is None:
