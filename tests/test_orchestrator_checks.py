@@ -163,6 +163,7 @@ def test_monitor_clock_jump_detection(tmp_path: Path) -> None:
     """GraphMonitor._on_clock: steady ticks pass, a step > 1 s or back is a fault, time holds."""
     mon = GraphMonitor.__new__(GraphMonitor)  # the callback only, no ROS node
     mon.sim_time_s, mon.clock_fault, mon.clock_jump_s, mon._last_clock_s = 0.0, None, 1.0, None
+    mon._last_clock_wall = None
 
     def clock(t: float) -> SimpleNamespace:
         return SimpleNamespace(clock=SimpleNamespace(sec=int(t), nanosec=round((t % 1) * 1e9)))
@@ -175,9 +176,40 @@ def test_monitor_clock_jump_detection(tmp_path: Path) -> None:
     assert mon.sim_time_s == pytest.approx(1.98)
     back = GraphMonitor.__new__(GraphMonitor)
     back.sim_time_s, back.clock_fault, back.clock_jump_s, back._last_clock_s = 0.0, None, 1.0, None
+    back._last_clock_wall = None
     back._on_clock(clock(5.0))
     back._on_clock(clock(4.98))
     assert back.clock_fault is not None
+
+
+def test_a_clock_step_after_a_starved_monitor_is_not_a_jump(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The monitor takes /clock best-effort (keep-last 5): starved of CPU for 1.5 s of wall time
+    (an overloaded machine) it sees 18.00 s then 19.42 s, a step a simulator can make in
+    that time (CI saw this as a false clock jump); 1000 s after 1.5 s is still one."""
+    from wave_bringup import monitor as monitor_mod
+
+    wall = [100.0]
+    monkeypatch.setattr(monitor_mod.time, 'monotonic', lambda: wall[0])
+
+    def clock(t: float) -> SimpleNamespace:
+        return SimpleNamespace(clock=SimpleNamespace(sec=int(t), nanosec=round((t % 1) * 1e9)))
+
+    def fresh() -> GraphMonitor:
+        mon = GraphMonitor.__new__(GraphMonitor)
+        mon.sim_time_s, mon.clock_fault, mon.clock_jump_s = 0.0, None, 1.0
+        mon._last_clock_s = mon._last_clock_wall = None
+        mon._on_clock(clock(18.0))
+        wall[0] += 1.5  # the monitor did not run for 1.5 s
+        return mon
+
+    mon = fresh()
+    mon._on_clock(clock(19.42))
+    assert mon.clock_fault is None and mon.sim_time_s == pytest.approx(19.42)
+    mon = fresh()
+    mon._on_clock(clock(1018.0))
+    assert mon.clock_fault is not None and 'jumped from 18.000 s to 1018.000 s' in mon.clock_fault
 
 
 def test_every_topic_with_a_single_producer_is_guarded(tmp_path: Path) -> None:

@@ -18,6 +18,10 @@ from wavecomp_common.contract import DIAG_QOS
 from wavecomp_common.spin import spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
 
+#: sim seconds per wall second no simulator of this project reaches (physics alone runs at
+#: 39-48x, the graph at 2-3x): a larger /clock step since the last message taken is a clock jump
+MAX_SIM_RATE = 100.0
+
 
 def _parse(value: str) -> Any:
     for kind in (int, float):
@@ -49,17 +53,23 @@ class GraphMonitor:
         self.clock_fault: str | None = None
         self.clock_jump_s = 1.0
         self._last_clock_s: float | None = None
+        self._last_clock_wall: float | None = None  # monotonic time of the last /clock taken
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos_profile_sensor_data)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAG_QOS)
         self._start = self.node.create_client(Trigger, '/wave_sim/start')
 
     def _on_clock(self, msg: Clock) -> None:
         t = stamp_to_ns(msg.clock) / NS
+        now = time.monotonic()
         last = self._last_clock_s
+        # /clock is taken best-effort, keep-last 5: a monitor starved of CPU for a while misses
+        # ticks, so a forward step is a jump only if no simulator could have made it in the wall
+        # time since the last message (MAX_SIM_RATE); a step back always is
+        wall = 0.0 if self._last_clock_wall is None else now - self._last_clock_wall
         if (
             last is not None
             and self.clock_fault is None
-            and (t < last or t - last > self.clock_jump_s)
+            and (t < last or t - last > self.clock_jump_s + MAX_SIM_RATE * wall)
         ):
             self.clock_fault = (
                 f'/clock jumped from {last:.3f} s to {t:.3f} s (more than {self.clock_jump_s:g} s, or '
@@ -68,6 +78,7 @@ class GraphMonitor:
         if self.clock_fault is not None:
             return  # time stays where it was; the orchestrator ends the run
         self._last_clock_s = t
+        self._last_clock_wall = now
         self.sim_time_s = max(self.sim_time_s, t)
         self.clock_time_s = t  # what /clock says, apart from what /diagnostics claim
 
