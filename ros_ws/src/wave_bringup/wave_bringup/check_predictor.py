@@ -29,6 +29,25 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path as PathMsg
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+
+from wave_bringup.cli import _parse_set
+from wave_bringup.config import EXTERNAL_PREDICTOR, _merge, load_config
+from wave_bringup.graph import node_specs
+from wave_bringup.orchestrator import node_command, ros_env, write_params_file
+from wavecomp_common.config import ConfigError
+from wavecomp_common.contract import CLOCK_QOS, DATA_QOS, DIAG_QOS
+from wavecomp_common.domain import lease_domain
+from wavecomp_common.pose import pose_to_vector, quat_from_rpy
+from wavecomp_common.spin import spin_for, spin_until
+from wavecomp_common.time_utils import NS, ns_to_stamp
+
 #: wall time to wait for the predictor's endpoints to match [s]
 CONNECT_S = 30.0
 #: wall time an unanswerable input (stale stamp) is given to be answered anyway [s]
@@ -95,10 +114,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wave_bringup.cli import _parse_set
-    from wave_bringup.config import EXTERNAL_PREDICTOR, _merge, load_config
-    from wave_bringup.graph import node_specs
-    from wavecomp_common.config import ConfigError
 
     args = build_parser().parse_args(argv)
     if bool(args.name) == bool(args.command):
@@ -129,20 +144,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | None) -> list[Check]:
     """Run the predictor of node spec ``spec`` and check it (the rows of the table)."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Path as PathMsg
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    from wave_bringup.orchestrator import node_command, ros_env, write_params_file
-    from wavecomp_common.contract import CLOCK_QOS, DATA_QOS, DIAG_QOS
-    from wavecomp_common.domain import lease_domain
-    from wavecomp_common.pose import quat_from_rpy
-    from wavecomp_common.spin import spin_for, spin_until
-    from wavecomp_common.time_utils import NS, ns_to_stamp
 
     params = spec.params
     dt_ns = int(round(float(params['sample_dt_s']) * NS))
@@ -323,7 +324,6 @@ def _answer_checks(probe: Probe, stamps: list[int], deadline_s: float) -> list[C
 def _path_checks(
     probe: Probe, stamps: list[int], n_poses: int, path_dt_ns: int, max_pos: float, max_ang: float
 ) -> list[Check]:
-    from wavecomp_common.pose import pose_to_vector
 
     paths = [(s, probe.answers[s][0]) for s in stamps if s in probe.answers]
     frame_bad = [s for s, p in paths if p.header.frame_id != 'world']
@@ -390,7 +390,6 @@ def _answered(name: str, probe: Probe, stamp: int) -> Check:
 
 
 def _silent(name: str, probe: Probe, ex: Any, send: Any, stamp: int) -> Check:
-    from wavecomp_common.spin import spin_for
 
     send(stamp, deck_pose(stamp / 1e9))
     spin_for(ex, QUIET_S)
