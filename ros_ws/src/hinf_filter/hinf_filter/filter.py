@@ -37,6 +37,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import signal
+from scipy.optimize import brentq
 
 from hinf_filter.design import (
     STOP_BAND_GAIN,
@@ -411,8 +412,6 @@ def butterworth_reference(
     monotone, so the whole stop band is below it); the order is the lowest one whose gain at
     ``f0_hz`` is within ``pass_tol_db`` — the least-lag Butterworth meeting the same spec.
     """
-    from scipy.optimize import brentq
-
     fs = 1.0 / dt_s
     target = 0.98 * stop_gain
     for order in range(1, max_order + 1):

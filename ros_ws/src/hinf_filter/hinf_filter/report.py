@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
+from scipy.signal import welch
 
 from hinf_filter.design import (
     STOP_BAND_GAIN,
@@ -42,6 +43,7 @@ from hinf_filter.design import (
     filter_delay_s,
     line_time_constants_s,
     pass_band_max_hz,
+    ss_response,
 )
 from hinf_filter.filter import (
     ButterworthDesign,
@@ -124,12 +126,12 @@ def beaufort4_record(duration_s: float, dt_s: float, seed: int = 1) -> Record:
     """Seeded Beaufort-4 deck motion and its sensor reading (wave_sim, else synthetic)."""
     t = np.arange(int(round(duration_s / dt_s))) * dt_s
     try:
-        from wave_sim.sea import SeaConfig
-        from wave_sim.sensor import MotionSensor, SensorConfig
+        from wave_sim.sea import SeaConfig  # lazy: optional; hinf_filter imports without wave_sim
+        from wave_sim.sensor import MotionSensor, SensorConfig  # lazy: wave_sim optional (as above)
+        from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim optional (as above)
 
         # the paper's Fig. 8 case: strong engine/structural interference (5 cm / 0.2 deg per tone)
         fig8_sensor = SensorConfig(interference_amp_heave_m=0.05, interference_amp_angle_deg=0.2)
-        from wave_sim.ship import DeckMotionModel, ShipConfig
     except ImportError:
         return _synthetic_record(t, dt_s, seed)
     model = DeckMotionModel(SeaConfig(), ShipConfig(), seed)
@@ -191,8 +193,6 @@ def nrmse(est: np.ndarray, rec: Record, delay_s: float, warmup_s: float) -> np.n
 
 def butterworth_phase_delay(bw: ButterworthDesign, dt_s: float, f_hz: float) -> float:
     """Phase delay [s] of the Butterworth at f_hz with the phase unwrapped from DC."""
-    from hinf_filter.design import ss_response
-
     f = np.linspace(1e-4, f_hz, 400)
     ph = np.unwrap(np.angle(ss_response(bw.discrete, np.exp(2j * math.pi * f * dt_s))))
     return float(-ph[-1] / (2.0 * math.pi * f_hz))
@@ -391,10 +391,10 @@ def _figures(
     warm: float,
     bw: ButterworthDesign,
 ) -> None:
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when plotting
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when plotting
 
     t = rec.t
     sel = (t >= warm) & (t < warm + 60.0)
@@ -406,8 +406,6 @@ def _figures(
     ax[0].set_ylabel('heave [m]')
     ax[0].set_title('Fig. 8: deck heave under Beaufort 4 with interference, raw vs filtered')
     ax[0].legend(loc='upper right', fontsize=8)
-    from scipy.signal import welch
-
     k0 = int(round(warm / (t[1] - t[0])))
     fs = 1.0 / (t[1] - t[0])
     for x, lab, st in (

@@ -21,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 from wave_bringup.config import ExperimentConfig, load_config
+from wave_bringup.graph import InProcessGraph
+from wavecomp_common.domain import lease_domain
 
 
 def _with_run(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
@@ -28,7 +30,7 @@ def _with_run(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
 
 
 def bench_multiprocess(cfg: ExperimentConfig, out: Path, record: bool) -> dict[str, Any]:
-    from wave_bringup.experiment import run_experiment
+    from wave_bringup.experiment import run_experiment  # lazy: keeps the CLI's startup fast
 
     c = _with_run(cfg, record=record, report=False)
     m = run_experiment(
@@ -47,9 +49,6 @@ def bench_multiprocess(cfg: ExperimentConfig, out: Path, record: bool) -> dict[s
 
 
 def bench_inprocess(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
-    from wave_bringup.graph import InProcessGraph
-    from wavecomp_common.domain import lease_domain
-
     c = _with_run(cfg, record=False, report=False)
     with lease_domain() as lease, InProcessGraph(c, lease.domain_id, run_dir=out) as g:
         wall = g.run()
@@ -62,7 +61,7 @@ def bench_inprocess(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
 
 
 def bench_realtime(cfg: ExperimentConfig, out: Path) -> dict[str, Any]:
-    from wave_bringup.experiment import run_experiment
+    from wave_bringup.experiment import run_experiment  # lazy: keeps the CLI's startup fast
 
     c = _with_run(cfg, mode='realtime', record=False, report=False)
     m = run_experiment(c, out, run_id='bench_realtime', progress=False, quiet=True)

@@ -28,8 +28,13 @@ from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from wave_bringup.config import ExperimentConfig, load_config
+from hinf_filter.design import filter_delay_s
+from hinf_filter.filter import HinfFilterBank
+from wave_bringup.cli import _parse_set
+from wave_bringup.compare import CompareError, parse_predictors, parse_sea_states, parse_seeds
+from wave_bringup.config import ExperimentConfig, _merge, load_config
 from wave_bringup.graph import (
     band_limits,
     filter_design,
@@ -37,6 +42,15 @@ from wave_bringup.graph import (
     predictor_params,
     skill_horizon,
 )
+from wave_predictor.registry import (
+    OracleScenario,
+    PredictorNodeConfig,
+    PredictorSettings,
+    node_predictor,
+)
+from wave_sim.sensor import MotionSensor
+from wave_sim.ship import DeckMotionModel
+from wave_sim.wave_platform import HeaveStep, WavePlatformReference
 from wavecomp_common.config import ConfigError, flatten_fields
 from wavecomp_common.filter_delay import scheduled_delay_s
 
@@ -74,12 +88,6 @@ class ChainRecord:
 
 def chain_record(cfg: ExperimentConfig) -> ChainRecord:
     """Simulate deck, wave platform, sensor and filter for ``cfg`` (its duration, seed, sea)."""
-    from hinf_filter.design import filter_delay_s
-    from hinf_filter.filter import HinfFilterBank
-    from wave_sim.sensor import MotionSensor
-    from wave_sim.ship import DeckMotionModel
-    from wave_sim.wave_platform import HeaveStep, WavePlatformReference
-
     dt = 1.0 / cfg.run.control_rate_hz
     h = 1.0 / cfg.world.physics_hz
     per_tick = int(round(dt / h))
@@ -135,13 +143,6 @@ def build_predictor(cfg: ExperimentConfig, name: str) -> Any:
     """The predictor ``name`` as its node builds it, from the parameters the graph gives the node
     (:func:`wave_bringup.graph.node_specs`: its section, band limits, skill horizon, the oracle's
     input delay) through :func:`wave_predictor.registry.node_predictor`."""
-    from wave_predictor.registry import (
-        OracleScenario,
-        PredictorNodeConfig,
-        PredictorSettings,
-        node_predictor,
-    )
-
     run_cfg = replace(cfg, run=replace(cfg.run, predictor=name))
     section = getattr(cfg.predictor, name)
     given = {**predictor_params(run_cfg), **band_limits(run_cfg), **skill_horizon(run_cfg)}
@@ -256,10 +257,6 @@ def evaluate_matrix(
 
     ``base`` is a nested override mapping (``--set``); the sea preset and seed go on top of it.
     """
-    from tqdm import tqdm
-
-    from wave_bringup.config import _merge
-
     out: dict[tuple[str, str], list[ChainScore]] = {}
     bar = tqdm(
         total=len(seas) * len(seeds) * len(predictors),
@@ -290,17 +287,12 @@ def _pm(values: Sequence[float]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wave_bringup.cli import _parse_set
-    from wave_bringup.compare import CompareError, parse_predictors, parse_sea_states, parse_seeds
-
     args = build_parser().parse_args(argv)
     try:
         predictors = parse_predictors(args.predictors)
         seas = parse_sea_states(args.sea_states)
         seeds = parse_seeds(args.seeds)
         base = _parse_set(args.set)
-        from wave_bringup.config import _merge
-
         base = _merge(base, {'run': {'duration_s': args.duration, 'warmup_s': args.warmup}})
         load_config(args.config, base)  # validate once before any run
     except (CompareError, ConfigError, ValueError) as exc:

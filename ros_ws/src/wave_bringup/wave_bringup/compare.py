@@ -29,6 +29,7 @@ import html
 import json
 import math
 import os
+import shutil
 import signal
 import sys
 import threading
@@ -40,9 +41,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from wave_bringup import stop as stop_request
+from wave_bringup.cli import _parse_set, _sea_preset
+from wave_bringup.config import PREDICTOR_NAMES, load_config
 from wave_bringup.landing import LIMITS_SOURCE, LandingLimits
+from wave_bringup.report import landing_summary, limits_from_args, render_report
+from wave_bringup.report.cli import add_landing_limit_args
+from wave_bringup.series import load_series
+from wave_sim.sea import PRESETS
+from wavecomp_common.config import ConfigError
 
 #: table columns: key, header, unit, extractor from (metrics, landing summary, duration_s)
 COLUMNS: tuple[tuple[str, str, Callable[[Mapping[str, Any], Mapping[str, Any]], float]], ...] = (
@@ -101,9 +110,6 @@ def parse_seeds(text: str) -> list[int]:
 
 def parse_sea_states(text: str) -> list[str]:
     """``'3,4,5'`` (Beaufort numbers), ``'b4'``, ``'wmo_3'`` or preset names → preset names."""
-    from wave_bringup.cli import _sea_preset
-    from wave_sim.sea import PRESETS
-
     out: list[str] = []
     for part in text.split(','):
         if not part.strip():
@@ -123,8 +129,6 @@ def parse_sea_states(text: str) -> list[str]:
 
 
 def parse_predictors(text: str) -> list[str]:
-    from wave_bringup.config import PREDICTOR_NAMES
-
     out = []
     for p in (x.strip() for x in text.split(',')):
         if not p:
@@ -210,9 +214,6 @@ def score_run(
     frames: bool,
 ) -> RunRecord:
     """Landing window from the run's series, the table values, and (optionally) its report."""
-    from wave_bringup.report import landing_summary, render_report
-    from wave_bringup.series import load_series
-
     run_dir = Path(rec.run_dir)
     try:
         rec.landing = landing_summary(load_series(run_dir), cfg, limits)
@@ -268,11 +269,11 @@ def run_one(
                 f'{run_dir} exists (use a new --out, or --resume to re-run failed runs only)'
             )
             return rec
-        import shutil
-
         shutil.rmtree(run_dir)  # a failed or interrupted run: run it again
     if runner is None:
-        from wave_bringup.experiment import run_experiment as runner
+        from wave_bringup.experiment import (  # lazy: rclpy only for runs; chain-eval has no ROS
+            run_experiment as runner,
+        )
     try:
         metrics = runner(cfg, runs_dir, run_id=spec.run_id, progress=False, quiet=True)
     except Exception as exc:  # noqa: BLE001 - a run that cannot start is a failed run, not a crash
@@ -351,8 +352,6 @@ def run_matrix(
 
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=len(specs), unit='run', desc='compare', file=sys.stderr)
     results: dict[RunSpec, RunRecord] = {}
     failed = 0
@@ -670,8 +669,6 @@ def _html(
 
 # ------------------------------------------------------------------------------------------ CLI
 def build_parser() -> argparse.ArgumentParser:
-    from wave_bringup.report.cli import add_landing_limit_args  # lazy, like compare's other uses
-
     p = argparse.ArgumentParser(
         prog='wavecomp compare',
         description='Run a predictor × sea-state × seed matrix of closed-loop experiments (each on its own '
@@ -723,11 +720,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def compare_main(argv: list[str] | None = None, runner: Runner | None = None) -> int:
     """``wavecomp compare ...``: 0 = every run ok, 1 = some runs failed (table written), 2 = bad arguments."""
-    from wave_bringup.cli import _parse_set
-    from wave_bringup.config import load_config
-    from wave_bringup.report import limits_from_args
-    from wavecomp_common.config import ConfigError
-
     args = build_parser().parse_args(argv)
     try:
         predictors = parse_predictors(args.predictors)

@@ -55,10 +55,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.lock import RecordingLock
@@ -311,8 +314,6 @@ class RecorderNode(Node):
         """True for the recorder's own /diagnostics status (not recorded: see module docstring)."""
         if self._own_marker not in data:
             return False
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.serialization import deserialize_message
 
         status = deserialize_message(data, DiagnosticArray).status
         return bool(status) and all(st.name == self._own_name for st in status)
@@ -380,8 +381,6 @@ class RecorderNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``recorder_node [--ros-args -p output_dir:=... -p bag_name:=...]``; SIGINT/SIGTERM close."""
-    from rclpy._rclpy_pybind11 import RCLError
-
     # rclpy's SIGINT handler shuts the context down (spin returns, run_node closes the bag) and
     # then calls Python's handler, whose KeyboardInterrupt could land in the middle of a write:
     # let Python's part do nothing.

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib
 import math
 import os
 import struct
@@ -173,8 +174,6 @@ def run_params(
 def inprocess_factory(name: str) -> NodeFactory | None:
     """In-process constructor of predictor ``name`` from :mod:`wave_predictor.nodes` (or None)."""
     try:  # optional: the nodes need rclpy and the predictors' packages installed
-        import importlib
-
         mod = importlib.import_module('wave_predictor.nodes')
     except ImportError:
         return None

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap_ros2.reader import read_ros2_messages
 
 from wavecomp_common.pose import rpy_from_quat
 
@@ -42,8 +43,6 @@ def _pose6(p: Any) -> list[float]:
 
 def decode_bag(bag: Path) -> dict[str, np.ndarray]:
     """Decode the contract topics of ``bag`` into arrays (see module docstring)."""
-    from mcap_ros2.reader import read_ros2_messages
-
     acc: dict[str, list[Any]] = {
         k: []
         for k in (

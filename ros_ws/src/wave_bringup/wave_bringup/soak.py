@@ -26,6 +26,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.reader import make_reader
+
+from wave_bringup.config import load_config
+from wave_bringup.experiment import run_experiment
+from wave_bringup.series import find_bag
 
 MEASURED, COMMAND = '/deck/pose_measured', '/stewart/leg_command'
 
@@ -36,8 +41,6 @@ def tick_latencies(bag: Path) -> tuple[np.ndarray, np.ndarray]:
     The header stamp is read from the CDR payload directly (4-byte encapsulation header, then
     int32 sec, uint32 nanosec: every message here starts with a std_msgs/Header).
     """
-    from mcap.reader import make_reader
-
     pub: dict[str, dict[int, int]] = {MEASURED: {}, COMMAND: {}}
     with open(bag, 'rb') as f:
         for _schema, channel, message in make_reader(f).iter_messages(topics=[MEASURED, COMMAND]):
@@ -119,10 +122,10 @@ def memory_table(usage_csv: Path) -> dict[str, dict[str, float]]:
 
 def plot(path: Path, usage_csv: Path, lat: dict[str, Any]) -> None:
     """RSS per node over wall time, and the per-minute latency median/p99 over sim time."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when plotting
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when plotting
 
     fig, ax = plt.subplots(2, 1, figsize=(9, 7))
     data: dict[str, list[tuple[float, float]]] = {}
@@ -169,15 +172,11 @@ def main(argv: list[str] | None = None) -> int:
         '--analyse-only', type=Path, metavar='RUN_DIR', help='skip the run, analyse RUN_DIR'
     )
     args = ap.parse_args(argv)
-    from wave_bringup.series import find_bag
 
     if args.analyse_only:
         run_dir = args.analyse_only
         metrics = json.loads((run_dir / 'metrics.json').read_text())
     else:
-        from wave_bringup.config import load_config
-        from wave_bringup.experiment import run_experiment
-
         run_over = {'duration_s': args.duration, 'seed': args.seed, 'report': False}
         if args.predictor:
             run_over['predictor'] = args.predictor

@@ -34,8 +34,8 @@ def bench(
     amortises its re-identifications): the figure least disturbed by other load on a shared
     machine; ``mean_us`` is over the whole span.
     """
-    from wave_sim.sea import SeaConfig
-    from wave_sim.ship import DeckMotionModel, ShipConfig
+    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
+    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
 
     model = DeckMotionModel(SeaConfig(), ShipConfig(), seed)
     dt = 1.0 / rate_hz

@@ -35,6 +35,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap_ros2.reader import read_ros2_messages
+from rosbags.highlevel import AnyReader
+from tqdm import tqdm
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.registry import make_predictor
@@ -196,8 +199,6 @@ def load_bag(
     msgs: dict[str, list[Any]] = {input_topic: [], truth_topic: []}
     try:
         if (bagdir / 'metadata.yaml').exists():
-            from rosbags.highlevel import AnyReader
-
             with AnyReader([bagdir]) as reader:
                 names = {c.topic for c in reader.connections}
                 found = {k: find_topic(names, k) for k in msgs}
@@ -209,8 +210,6 @@ def load_bag(
                     key = input_topic if conn.topic == found[input_topic] else truth_topic
                     msgs[key].append(reader.deserialize(raw, conn.msgtype))
         else:
-            from mcap_ros2.reader import read_ros2_messages
-
             for m in read_ros2_messages(str(path)):
                 for key in msgs:
                     if find_topic((m.channel.topic,), key):
@@ -242,8 +241,8 @@ def synthetic_record(
     ``noise_rel``: white sensor noise with std = noise_rel × each channel's std (0.1 ≈ SNR 20 dB),
     seeded with ``seed + 1``; the truth is the noise-free motion.
     """
-    from wave_sim.sea import SeaConfig
-    from wave_sim.ship import DeckMotionModel, ShipConfig
+    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
+    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
 
     ship = (
         ShipConfig() if ship_mode == 'vessel' else dataclasses.replace(ShipConfig(), mode=ship_mode)
@@ -456,8 +455,6 @@ def evaluate(
     preds = np.full((n_sc, hs.size), np.nan)
     it: Iterable[int] = range(n)
     if progress:
-        from tqdm import tqdm
-
         it = tqdm(it, total=n, desc=f'{predictor:>12s}', unit='smp', mininterval=0.5, leave=False)
     sample = np.empty(1)
     t0 = time.perf_counter()
@@ -530,10 +527,10 @@ def plot_results(
     span_s: float = 120.0,
 ) -> Path:
     """Predicted vs actual at one horizon (first ``span_s`` of the scored part) + NRMSE vs horizon."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib only when plotting
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: matplotlib only when plotting
 
     hs = np.array(results[0].horizons_s)
     h = float(horizon_s) if horizon_s is not None else float(hs[np.argmin(np.abs(hs - 1.0))])

@@ -261,8 +261,8 @@ class OraclePredictor(Predictor):
 
 def build_deck_model(sea: Any = None, ship: Any = None, seed: int = 1) -> MotionModel:
     """wave_sim's DeckMotionModel for a sea/ship config and seed (defaults: Beaufort 4, vessel)."""
-    from wave_sim.sea import SeaConfig
-    from wave_sim.ship import DeckMotionModel, ShipConfig
+    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
+    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
 
     return DeckMotionModel(
         sea if sea is not None else SeaConfig(),
@@ -273,7 +273,7 @@ def build_deck_model(sea: Any = None, ship: Any = None, seed: int = 1) -> Motion
 
 def build_step_target(height_m: float, time_s: float) -> MotionModel:
     """wave_sim's step-scenario deck target (HeaveStep): heave ``height_m`` from ``time_s`` on."""
-    from wave_sim.wave_platform import HeaveStep
+    from wave_sim.wave_platform import HeaveStep  # lazy: wave_sim (as above)
 
     return HeaveStep(height_m, time_s)
 
@@ -282,7 +282,10 @@ def build_platform_replica(
     target: MotionModel, limits: Any = None, physics_hz: float = 250.0
 ) -> PlatformReplica:
     """A replica of wave_sim's wave platform (WavePlatformLimits ``limits``, default Table 1) at ``physics_hz``."""
-    from wave_sim.wave_platform import WavePlatformLimits, WavePlatformReference
+    from wave_sim.wave_platform import (  # lazy: wave_sim (as above)
+        WavePlatformLimits,
+        WavePlatformReference,
+    )
 
     if not (physics_hz > 0.0 and math.isfinite(physics_hz)):
         msg = f'oracle: physics_hz must be a finite number > 0, got {physics_hz!r}'

@@ -15,6 +15,8 @@ import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
+import yaml
+
 T = TypeVar('T')
 
 
@@ -232,8 +234,6 @@ def flatten_fields(obj: Any, cls: type, prefix: str = '') -> dict[str, Any]:
 
 def annotated_yaml(obj: Any, header: str = '') -> str:
     """YAML of a nested config with a comment per key: its doc, unit and allowed range."""
-    import yaml
-
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     if lines:
         lines.append('')

@@ -13,9 +13,11 @@ import typing
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-from wavecomp_common.config import ConfigError, _range_text, from_mapping
+from wavecomp_common.config import ConfigError, _range_text, flatten, from_mapping
 
 T = TypeVar('T')
 
@@ -50,8 +52,6 @@ def _declare(node: Node, cls: type, prefix: str) -> dict[str, Any]:
         if isinstance(default, tuple):
             default = list(default)
             if not default:  # empty arrays cannot carry a type: declare as typed double array
-                from rclpy.parameter import Parameter
-
                 p = node.declare_parameter(
                     name, Parameter.Type.DOUBLE_ARRAY, _descriptor(name, float, f.metadata)
                 )
@@ -70,8 +70,6 @@ def declare_config(node: Node, cls: type[T], prefix: str = '') -> T:
         wavecomp_common.config.ConfigError: if a supplied value has the wrong type or is out of
             range (rclpy's own descriptor checks included), naming the parameter.
     """
-    from rclpy.exceptions import ParameterException
-
     try:
         values = _declare(node, cls, prefix)
     except ParameterException as exc:  # rclpy refused a value against its descriptor
@@ -81,6 +79,4 @@ def declare_config(node: Node, cls: type[T], prefix: str = '') -> T:
 
 def params_file_entry(obj: Any, prefix: str = '') -> dict[str, Any]:
     """Flat ROS parameter dict (``{'prefix.field': value}``) of a config, for a params YAML file."""
-    from wavecomp_common.config import flatten
-
     return flatten(obj, prefix)

@@ -13,14 +13,13 @@ from typing import Any
 
 import pytest
 
+from wavecomp_common.domain import lease_domain
 from wavecomp_common.spin import spin_for, spin_until
 
 
 @pytest.fixture
 def ros_domain_id() -> Iterator[int]:
     """A ROS_DOMAIN_ID leased for this test only (no other live process holds it)."""
-    from wavecomp_common.domain import lease_domain
-
     with lease_domain() as lease:
         yield lease.domain_id
 
@@ -28,8 +27,8 @@ def ros_domain_id() -> Iterator[int]:
 @pytest.fixture
 def ros_context(ros_domain_id: int) -> Iterator[object]:
     """An initialised rclpy Context on a private domain; shut down after the test."""
-    import rclpy
-    from rclpy.context import Context
+    import rclpy  # lazy: this pytest plugin loads in every test session; rclpy only for ros_context
+    from rclpy.context import Context  # lazy: rclpy (as above)
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain_id)
@@ -47,7 +46,7 @@ class NodeHarness:
     """
 
     def __init__(self, ctx: Any) -> None:
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor  # lazy: rclpy (as above)
 
         self.ex = SingleThreadedExecutor(context=ctx)
 

@@ -29,7 +29,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .samples import CONTRACT_TOPICS, cdr, contract_samples, wait_for
+from diagnostic_msgs.msg import DiagnosticArray
+
+from wavecomp_common.domain import lease_domain
+
+from .msgdefs import message_class
+from .reader import bag_info
+from .samples import CONTRACT_TOPICS, SpinThread, cdr, contract_samples, wait_for
+from .writer import BagWriter
 
 
 def _cpu_s(pid: int) -> float:
@@ -40,8 +47,6 @@ def _cpu_s(pid: int) -> float:
 
 def bench_writer(n_ticks: int = 2000, directory: Path | None = None) -> dict[str, float]:
     """Messages/s and MB/s of BagWriter.write() for contract traffic (no ROS graph)."""
-    from .writer import BagWriter
-
     samples = contract_samples(200, seed=0)
     payload = [(s.topic, s.type, cdr(s)) for s in samples]
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
@@ -68,24 +73,17 @@ def bench_writer(n_ticks: int = 2000, directory: Path | None = None) -> dict[str
 
 
 def _recorded_contract_messages(bag: Path) -> int:
-    from .reader import bag_info
-
     counts = bag_info(bag).counts
     return sum(counts.get(t, 0) for t in CONTRACT_TOPICS)
 
 
 def bench_recorder(seconds: float, tick_hz: float, workdir: Path) -> dict[str, float]:
     """Run a recorder process, publish contract ticks at ``tick_hz`` for ``seconds``, measure."""
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.context import Context
-    from rclpy.node import Node
+    import rclpy  # lazy: rclpy only for the recorder runs; bench_writer needs no ROS
+    from rclpy.context import Context  # lazy: rclpy (as above)
+    from rclpy.node import Node  # lazy: rclpy (as above)
 
-    from wavecomp_common.contract import DATA_QOS
-    from wavecomp_common.domain import lease_domain
-
-    from .msgdefs import message_class
-    from .samples import SpinThread
+    from wavecomp_common.contract import DATA_QOS  # lazy: imports rclpy (as above)
 
     bag = workdir / f'bench_{int(tick_hz)}hz'
     with lease_domain() as lease:

@@ -19,6 +19,8 @@ import sys
 from functools import cache
 from pathlib import Path
 
+from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
 from .errors import BagError
 
 #: Primitive field types of the ROS 2 .msg format (rosidl).
@@ -60,8 +62,6 @@ def split_type(type_name: str) -> tuple[str, str]:
 def share_directory(package: str) -> Path:
     """The ``share/<package>`` directory through the ament index (or ``sys.prefix``)."""
     if os.environ.get('AMENT_PREFIX_PATH'):
-        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-
         try:
             return Path(get_package_share_directory(package))
         except PackageNotFoundError:

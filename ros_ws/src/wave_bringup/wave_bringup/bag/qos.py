@@ -154,8 +154,8 @@ def qos_from_dict(item: Mapping[str, Any], default_depth: int = 1000) -> QoSProf
     profile keeps the last ``depth`` (or ``default_depth`` if the recorded depth is 0).
     ``unknown``/``system_default`` reliability and durability become reliable/volatile.
     """
-    from rclpy.duration import Duration, Infinite
-    from rclpy.qos import (
+    from rclpy.duration import Duration, Infinite  # lazy: the bag package imports without rclpy
+    from rclpy.qos import (  # lazy: rclpy (as above)
         DurabilityPolicy,
         HistoryPolicy,
         LivelinessPolicy,
@@ -202,7 +202,7 @@ def adapt_offer(profiles: Sequence[Mapping[str, Any]], default_depth: int = 1000
     durability, deadline, liveliness, lease), that profile; otherwise rclpy's default
     (reliable, volatile), as ``ros2 bag play`` falls back to.
     """
-    from rclpy.qos import QoSProfile
+    from rclpy.qos import QoSProfile  # lazy: rclpy (as above)
 
     items = [normalize(p) for p in profiles]
     keys = ('reliability', 'durability', 'deadline', 'liveliness', 'liveliness_lease_duration')
@@ -217,7 +217,12 @@ def adapt_request(profiles: Sequence[Mapping[str, Any]], depth: int = 1000) -> Q
     Reliable if all publishers are reliable, else best effort; transient local if all are,
     else volatile; keep-last ``depth`` (deep enough that a busy executor loses nothing).
     """
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import (  # lazy: rclpy (as above)
+        DurabilityPolicy,
+        HistoryPolicy,
+        QoSProfile,
+        ReliabilityPolicy,
+    )
 
     items = [normalize(p) for p in profiles]
     reliable = bool(items) and all(p['reliability'] == 'reliable' for p in items)

@@ -19,12 +19,17 @@ does what ``ros2 bag play`` does:
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
+
+from rosgraph_msgs.msg import Clock
+
+from wavecomp_common.time_utils import ns_to_stamp
 
 from .errors import BagError
 from .msgdefs import message_class
@@ -112,9 +117,9 @@ def replay_bag(
     Raises:
         BagError: no such bag, an unreadable bag, or bad arguments.
     """
-    from rclpy.node import Node as RosNode
+    from rclpy.node import Node as RosNode  # lazy: the bag package imports without rclpy
 
-    from wavecomp_common.contract import CLOCK_QOS
+    from wavecomp_common.contract import CLOCK_QOS  # lazy: imports rclpy (as above)
 
     if not rate > 0:
         msg = f'rate must be > 0, got {rate}'
@@ -150,8 +155,6 @@ def replay_bag(
             qos = adapt_offer(t.offered_qos_profiles, default_depth=depth)
             pubs[t.name] = node.create_publisher(cls, remap.get(t.name, t.name), qos)
         if clock:
-            from rosgraph_msgs.msg import Clock
-
             clock_pub = node.create_publisher(Clock, remap.get(CLOCK_TOPIC, CLOCK_TOPIC), CLOCK_QOS)
         _wait_for_subscribers(
             [*pubs.values(), *([clock_pub] if clock_pub else [])],
@@ -222,10 +225,6 @@ def _play(
     stop: threading.Event | None,
     skipped: tuple[str, ...],
 ) -> ReplayStats:
-    from rosgraph_msgs.msg import Clock
-
-    from wavecomp_common.time_utils import ns_to_stamp
-
     begin_ns = info.start_ns + int(round(start_s * 1e9))
     total_s = max(0.0, (info.end_ns - begin_ns) / 1e9)
     counts: dict[str, int] = {t: 0 for t in pubs}
@@ -320,11 +319,9 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         print(f'wavecomp replay: error: {exc}', file=sys.stderr)
         return 2
 
-    import signal
-
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.signals import SignalHandlerOptions
+    import rclpy  # lazy: rclpy (as above), and only after the bag has been checked
+    from rclpy.context import Context  # lazy: rclpy (as above)
+    from rclpy.signals import SignalHandlerOptions  # lazy: rclpy (as above)
 
     stop = threading.Event()
 

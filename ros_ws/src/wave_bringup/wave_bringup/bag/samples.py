@@ -9,9 +9,20 @@ two libraries; :func:`cdr` gives the exact wire bytes of a sample.
 from __future__ import annotations
 
 import dataclasses
+import threading
+import time
 from typing import Any, NamedTuple
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped
+from mcap_ros2._dynamic import serialize_dynamic
+from nav_msgs.msg import Path
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from .msgdefs import message_definition
 
 
 class Sample(NamedTuple):
@@ -42,8 +53,6 @@ def _stamp(target: Any, ns: int) -> None:
 
 
 def _pose(rng: np.random.Generator, frame: str, ns: int) -> Any:
-    from geometry_msgs.msg import PoseStamped
-
     m = PoseStamped()
     _stamp(m.header.stamp, ns)
     m.header.frame_id = frame
@@ -59,14 +68,10 @@ def _pose(rng: np.random.Generator, frame: str, ns: int) -> Any:
 def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: int = 25) -> Any:
     """One message of contract type ``type_name`` stamped ``ns``, with random field values."""
     if type_name == 'rosgraph_msgs/msg/Clock':
-        from rosgraph_msgs.msg import Clock
-
         m = Clock()
         _stamp(m.clock, ns)
         return m
     if type_name == 'geometry_msgs/msg/PointStamped':
-        from geometry_msgs.msg import PointStamped
-
         m = PointStamped()
         _stamp(m.header.stamp, ns)
         m.header.frame_id = 'world'
@@ -75,16 +80,12 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
     if type_name == 'geometry_msgs/msg/PoseStamped':
         return _pose(rng, 'world', ns)
     if type_name == 'nav_msgs/msg/Path':
-        from nav_msgs.msg import Path
-
         m = Path()
         _stamp(m.header.stamp, ns)
         m.header.frame_id = 'world'
         m.poses = [_pose(rng, 'world', ns + i * 20_000_000) for i in range(path_len)]
         return m
     if type_name == 'trajectory_msgs/msg/JointTrajectory':
-        from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
         m = JointTrajectory()
         _stamp(m.header.stamp, ns)
         m.joint_names = [f'leg_{i}' for i in range(1, 7)]
@@ -95,8 +96,6 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         m.points = [pt]
         return m
     if type_name == 'sensor_msgs/msg/JointState':
-        from sensor_msgs.msg import JointState
-
         m = JointState()
         _stamp(m.header.stamp, ns)
         m.name = [f'leg_{i}' for i in range(1, 7)]
@@ -105,8 +104,6 @@ def sample_message(type_name: str, rng: np.random.Generator, ns: int, path_len: 
         m.effort = [float(v) for v in rng.normal(0.0, 100.0, 6)]
         return m
     if type_name == 'diagnostic_msgs/msg/DiagnosticArray':
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-
         m = DiagnosticArray()
         _stamp(m.header.stamp, ns)
         level = int(rng.integers(0, 3))
@@ -154,10 +151,6 @@ _ENCODERS: dict[str, Any] = {}
 
 def _encoders(type_name: str) -> Any:
     if type_name not in _ENCODERS:
-        from mcap_ros2._dynamic import serialize_dynamic
-
-        from .msgdefs import message_definition
-
         _ENCODERS[type_name] = serialize_dynamic(type_name, message_definition(type_name))[
             type_name
         ]
@@ -190,9 +183,7 @@ class SpinThread:
     """Spins an executor with some nodes in a background thread (``with SpinThread(ctx, n):``)."""
 
     def __init__(self, context: Any, *nodes: Any) -> None:
-        import threading
-
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor  # lazy: rclpy only for SpinThread
 
         self.executor = SingleThreadedExecutor(context=context)
         for node in nodes:
@@ -200,7 +191,7 @@ class SpinThread:
         self._thread = threading.Thread(target=self._spin, daemon=True)
 
     def _spin(self) -> None:
-        from rclpy.executors import ExternalShutdownException
+        from rclpy.executors import ExternalShutdownException  # lazy: rclpy (as above)
 
         try:
             while self.executor.context.ok() and not self._stop:
@@ -221,8 +212,6 @@ class SpinThread:
 
 def wait_for(cond: Any, timeout_s: float, period_s: float = 0.01) -> bool:
     """Poll ``cond()`` until it is true or ``timeout_s`` passes; returns its last value."""
-    import time
-
     end = time.monotonic() + timeout_s
     while not (ok := bool(cond())) and time.monotonic() < end:
         time.sleep(period_s)

@@ -23,7 +23,7 @@ def new_figure(
     """A constrained-layout figure of ``size`` inches and its axes, shape (rows, cols)."""
     # lazy: matplotlib takes ~1 s to import, and the analyses (imported with this package by
     # every `wavecomp run` for its metrics) must not pay for it when no figure is drawn
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # lazy: matplotlib only when a figure is drawn
 
     fig = Figure(figsize=size, layout='constrained')
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)

@@ -12,6 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from stewart_controller.compensation import platform_pose_in_deck
+from wave_sim.world import SimWorld, WorldError
+
 from .analysis import DEG
 from .figures import new_figure, save_figure
 from .run import RunData
@@ -45,12 +48,7 @@ def render_frames(
     recorded pad pose in the deck frame (T_world_deck⁻¹ · T_world_pad). Frames whose pose the
     rig cannot take (outside the wave-platform range or the leg stroke) are skipped and counted.
     """
-    # lazy: PIL and the PyBullet world are needed for the frames only (``--no-frames`` renders
-    # the rest of the report without them)
-    from PIL import Image, ImageDraw
-
-    from stewart_controller.compensation import platform_pose_in_deck
-    from wave_sim.world import SimWorld, WorldError
+    from PIL import Image, ImageDraw  # lazy: PIL only for the frames (optional: --no-frames)
 
     s, cfg = run.series, run.cfg
     times = frame_times(run, n_gif)
