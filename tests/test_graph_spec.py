@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from wave_bringup.config import PREDICTOR_NAMES, load_config
+from wave_bringup.config import BUILTIN_PREDICTORS, load_config
 from wave_bringup.graph import lead_time_parts, node_specs, required_subscribers
 
 
@@ -15,7 +15,7 @@ def _specs(predictor: str) -> dict:
     return {s.role: s for s in node_specs(cfg, Path('/tmp/run'), 'run')}
 
 
-@pytest.mark.parametrize('name', [n for n in PREDICTOR_NAMES if n != 'fft_kalman'])
+@pytest.mark.parametrize('name', [n for n in BUILTIN_PREDICTORS if n != 'fft_kalman'])
 def test_swapping_the_predictor_changes_nothing_else(name: str) -> None:
     base, other = _specs('fft_kalman'), _specs(name)
     assert base.keys() == other.keys()
@@ -141,3 +141,26 @@ def test_a_rounded_delay_is_stated_in_the_resolved_config(tmp_path: Path) -> Non
     assert any(
         n.startswith('sensor.delay_s 0.01 s applied as 0.01 s, exactly') for n in budget['notes']
     )
+
+
+def test_an_external_predictor_is_started_by_its_command_with_the_shared_settings_only() -> None:
+    """run.predictor 'external': the predictor spec runs run.predictor_command (shell words), with
+    the settings every predictor shares and nothing of a built-in's own section; the other nodes
+    are those of any run."""
+    cfg = load_config(
+        overrides={
+            'run': {'predictor': 'external', 'predictor_command': "ls -l 'my dir'"},
+        }
+    )
+    spec = {s.role: s for s in node_specs(cfg, Path('/tmp/run'), 'run')}['predictor']
+    assert spec.command == ('ls', '-l', 'my dir') and spec.node_name == 'wave_predictor'
+    base = _specs('fft_kalman')['predictor']
+    shared = {'horizon_s', 'path_dt_s', 'gap_reset_s', 'coast_limit_s', 'fusion_alpha',
+              'sample_dt_s', 'max_abs_position_m', 'max_abs_angle_rad', 'qos_reliability'}  # fmt: skip
+    assert set(spec.params) == shared
+    assert {k: spec.params[k] for k in shared} == {k: base.params[k] for k in shared}
+    from wave_bringup.orchestrator import node_command
+
+    argv = node_command(spec, Path('/tmp/run/params/predictor.yaml'))
+    assert argv == ['ls', '-l', 'my dir', '--ros-args', '--params-file',
+                    '/tmp/run/params/predictor.yaml', '-r', '__node:=wave_predictor']  # fmt: skip

@@ -29,7 +29,7 @@ from typing import Any
 import pytest
 import yaml
 
-from wave_bringup.config import PREDICTOR_NAMES, ExperimentConfig, load_config
+from wave_bringup.config import BUILTIN_PREDICTORS, ExperimentConfig, load_config
 from wave_bringup.graph import NodeSpec, node_class, node_specs
 
 SRC = Path(__file__).resolve().parents[1] / 'ros_ws' / 'src'
@@ -68,7 +68,7 @@ NODE_ONLY: dict[str, dict[str, str]] = {
 FAULT_PREFIX = 'fault.'
 
 CASES: dict[str, dict[str, Any]] = {
-    **{name: {'run': {'predictor': name}} for name in PREDICTOR_NAMES},
+    **{name: {'run': {'predictor': name}} for name in BUILTIN_PREDICTORS},
     'step': {'run': {'scenario': 'step', 'step_height_m': 0.3, 'step_time_s': 4.0}},
     'transport_faults': {'faults': {'transport_duration_s': 2.0, 'drop_probability': 0.2}},
 }
@@ -192,7 +192,7 @@ def _installed() -> dict[str, tuple[Path, Any]]:
             StewartControllerNode,
         ),
     }
-    for name in PREDICTOR_NAMES:
+    for name in BUILTIN_PREDICTORS:
         files[name] = (
             SRC / 'wave_predictor' / 'config' / f'{name}.yaml',
             functools.partial(PredictorNode, name),
@@ -212,7 +212,7 @@ NOT_IN_INSTALLED_FILE: dict[str, str] = {
 }
 
 
-@pytest.mark.parametrize('name', ['hinf_filter', 'stewart_controller', *PREDICTOR_NAMES])
+@pytest.mark.parametrize('name', ['hinf_filter', 'stewart_controller', *BUILTIN_PREDICTORS])
 def test_installed_params_file_lists_what_its_node_declares(ros_context: Any, name: str) -> None:
     path, cls = _installed()[name]
     data = yaml.safe_load(path.read_text())

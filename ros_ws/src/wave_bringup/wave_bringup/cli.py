@@ -15,7 +15,9 @@ Sub-commands::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import errno
+import importlib
 import os
 import shlex
 import signal
@@ -25,6 +27,10 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
+from wave_bringup.stop import stop_on_signals
+from wavecomp_common.config import ConfigError, annotated_yaml, describe
+from wavecomp_common.ros_env import apply_ros_defaults
 
 DESCRIPTION = """\
 wavecomp co-simulates an active wave-compensation platform for shipborne UAV landing: a ship in
@@ -36,7 +42,6 @@ metrics.json."""
 
 def _ros_defaults() -> None:
     # The pip ROS wheels leave the ROS variables unset; a run and its child processes need them.
-    from wavecomp_common.ros_env import apply_ros_defaults
 
     apply_ros_defaults()
 
@@ -53,8 +58,10 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
         ConfigError: an item without ``=``, a value that is not valid YAML (or an integer of more
             than ``MAX_INT_DIGITS`` digits), or two items that set a key and a key below it.
     """
-    from wave_bringup.config import parse_yaml, yaml_problem
-    from wavecomp_common.config import ConfigError
+    from wave_bringup.config import (  # lazy: CLI startup (the config pulls every package)
+        parse_yaml,
+        yaml_problem,
+    )
 
     out: dict[str, Any] = {}
     for item in items:
@@ -83,7 +90,6 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
 
 def run_overrides(args: argparse.Namespace) -> dict[str, Any]:
     """Nested config overrides from the ``run`` flags."""
-    from wavecomp_common.config import ConfigError
 
     o = _parse_set(args.set or [])
     run = o.setdefault('run', {})
@@ -127,9 +133,12 @@ def _sea_preset(name: str) -> str:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from wave_bringup.config import load_config
-    from wave_bringup.experiment import run_experiment
-    from wavecomp_common.config import ConfigError
+    from wave_bringup.config import (
+        load_config,  # lazy: CLI startup (the config pulls every package)
+    )
+    from wave_bringup.experiment import (
+        run_experiment,  # lazy: CLI startup (the config pulls every package)
+    )
 
     try:
         cfg = load_config(args.config, run_overrides(args))
@@ -161,7 +170,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         _remove_empty(created)
         print(f'wavecomp: --out {str(out)!r}: cannot write a run there: {why}', file=sys.stderr)
         return 2
-    from wave_bringup.orchestrator import OrchestratorError
+    from wave_bringup.orchestrator import (
+        OrchestratorError,  # lazy: CLI startup (the config pulls every package)
+    )
 
     try:
         result = run_experiment(
@@ -204,8 +215,11 @@ def _remove_empty(created: list[Path]) -> None:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
-    from wave_bringup.config import DEFAULTS_HEADER, config_dict, load_config
-    from wavecomp_common.config import ConfigError, annotated_yaml
+    from wave_bringup.config import (  # lazy: CLI startup (the config pulls every package)
+        DEFAULTS_HEADER,
+        config_dict,
+        load_config,
+    )
 
     try:
         cfg = load_config(args.config, _parse_set(args.set or []))
@@ -225,17 +239,18 @@ def predictor_listing(verbose: bool = True) -> tuple[str, int]:
     Every built-in and installed predictor: name, where it comes from, summary and (``verbose``)
     its parameters, ``--set predictor.<name>.<field>=`` keys, with default, range and meaning.
     """
-    import dataclasses
 
-    from wave_bringup.config import PLUGIN_ERRORS, RunConfig
+    from wave_bringup.config import (  # lazy: CLI startup (the config pulls every package)
+        PLUGIN_ERRORS,
+        RunConfig,
+    )
     from wave_predictor.registry import (
         ENTRY_POINT_GROUP,
         PluginError,
         plugin_problems,
         predictor_names,
         predictor_spec,
-    )
-    from wavecomp_common.config import describe
+    )  # lazy: CLI startup (the config pulls every package)
 
     lines: list[str] = []
     broken = dict(plugin_problems())
@@ -275,13 +290,14 @@ def cmd_predictors(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from wave_bringup.bench import main as bench_main
+    from wave_bringup.bench import (
+        main as bench_main,  # lazy: CLI startup (the config pulls every package)
+    )
 
     return bench_main(args)
 
 
 def _delegate(module: str, func: str, argv: list[str]) -> int:
-    import importlib
 
     mod = importlib.import_module(module)
     return int(getattr(mod, func)(argv) or 0)
@@ -425,8 +441,6 @@ def main(argv: list[str] | None = None) -> int:
             ['run'],
             ['compare'],
         ):  # a signal even during the imports is an orderly stop
-            from wave_bringup.stop import stop_on_signals
-
             with stop_on_signals():
                 return _main(args)
         return _main(args)

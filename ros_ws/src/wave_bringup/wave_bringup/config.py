@@ -225,7 +225,9 @@ class ExperimentConfig:
 def default_config_path() -> Path:
     """``<share>/wave_bringup/config/default.yaml`` (installed) or the source-tree copy."""
     try:
-        from ament_index_python.packages import get_package_share_directory
+        from ament_index_python.packages import (
+            get_package_share_directory,  # lazy: optional (ament installs only)
+        )
 
         p = Path(get_package_share_directory('wave_bringup')) / 'config' / 'default.yaml'
         if p.exists():

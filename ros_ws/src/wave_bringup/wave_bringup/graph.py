@@ -8,17 +8,22 @@ objects sharing one ``Context`` and executor (tests, ``wavecomp bench --in-proce
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import importlib
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hinf_filter.design import filter_delay_s
+from hinf_filter.design import filter_delay_s, pass_band_max_hz
 from hinf_filter.node_config import HinfNodeConfig
 from wave_bringup.config import ExperimentConfig, config_hash, predictor_command
 from wave_predictor.registry import PredictorSettings
+from wave_sim import actuator, sensor
+from wave_sim.faults import fault_times
 from wave_sim.run_config import SimRunConfig
 from wave_sim.ship import DeckMotionModel
 from wavecomp_common.config import flatten, flatten_fields
@@ -48,8 +53,6 @@ class NodeSpec:
 
 def dominant_omega0(cfg: ExperimentConfig) -> float:
     """ω0 [rad/s] of the run's deck heave (peak of the response spectrum), for the H∞ design."""
-    import math
-
     if cfg.run.scenario == 'step':
         return cfg.filter.design.omega0_rad_s
     model = DeckMotionModel(cfg.sea, cfg.ship, cfg.run.seed)
@@ -58,8 +61,6 @@ def dominant_omega0(cfg: ExperimentConfig) -> float:
 
 def filter_design(cfg: ExperimentConfig) -> Any:
     """The HinfConfig the filter node runs with (ω0 from the sea unless told otherwise)."""
-    import dataclasses
-
     d = cfg.filter.design
     changes: dict[str, Any] = {'sample_dt_s': 1.0 / cfg.run.control_rate_hz}
     if cfg.filter.omega0_from_sea:
@@ -76,8 +77,6 @@ def lead_time_parts(cfg: ExperimentConfig) -> dict[str, float]:
     (:func:`wave_sim.actuator.applied_delay_s`: 0.15 s at 250 Hz is 38 × 4 ms = 0.152 s; the
     orchestrator states that rounding in the log, ``config.yaml`` and ``metrics.json``).
     """
-    from wave_sim import actuator, sensor
-
     physics_dt = 1.0 / cfg.world.physics_hz
     fdelay = 0.0 if cfg.filter.bypass else float(filter_delay_s(filter_design(cfg)))
     return {
@@ -112,9 +111,8 @@ def node_specs(
     filt = flatten_fields(cfg.filter, HinfNodeConfig)
     filt.update(flatten(filter_design(cfg), 'design.'))
     filt_spec = ('hinf_filter.hinf_filter_node', 'main', ())
-    if cfg.faults.transport_active:  # issue 9: transport faults on the filter's output, injected
-        from wave_sim.faults import fault_times  # by a wrapper around the node (fault_wrap)
-
+    # issue 9: transport faults on the filter's output, injected by a wrapper around the node
+    if cfg.faults.transport_active:  # (fault_wrap)
         filt_spec = (
             FAULT_WRAP_MODULE,
             'main',
@@ -149,7 +147,9 @@ def node_specs(
     ctrl = {'control_dt_s': dt, **ctrl_cfg, **flatten(cfg.geometry, 'geometry.')}
 
     # issue 20: the controller's forecast plausibility bounds are node settings (its own default)
-    from stewart_controller.stewart_controller_node import NodeConfig as ControllerNodeConfig
+    from stewart_controller.stewart_controller_node import (  # lazy: rclpy, kept off --help
+        NodeConfig as ControllerNodeConfig,
+    )
 
     ctrl.update(
         {k: getattr(ControllerNodeConfig(), k) for k in ('max_abs_position_m', 'max_abs_angle_rad')}
@@ -208,8 +208,6 @@ def band_limits(cfg: ExperimentConfig) -> dict[str, Any]:
     line): a sensor line must never be taken for a wave harmonic, with the filter in or bypassed
     (the lines are the sensor's, not the filter's).
     """
-    from hinf_filter.design import pass_band_max_hz
-
     section = getattr(cfg.predictor, cfg.run.predictor, None)  # None: an external predictor
     if not hasattr(section, 'f_max_hz'):
         return {}
@@ -350,12 +348,10 @@ class InProcessGraph:
         multithreaded: bool = False,
         record: bool | None = None,
     ) -> None:
-        import dataclasses
-
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
-        from rclpy.parameter import Parameter
+        import rclpy  # lazy: rclpy only for the in-process graph, kept off --help
+        from rclpy.context import Context  # lazy: as rclpy
+        from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor  # lazy: as rclpy
+        from rclpy.parameter import Parameter  # lazy: as rclpy
 
         if record is not None and record != cfg.run.record:
             cfg = dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, record=record))
@@ -413,7 +409,7 @@ class InProcessGraph:
             raise TimeoutError(msg)
 
     def close(self) -> None:
-        import rclpy
+        import rclpy  # lazy: as in __init__
 
         for role in STOP_ORDER:
             node = self.nodes.pop(role, None)
@@ -437,7 +433,7 @@ class InProcessGraph:
 def node_class(spec: NodeSpec) -> type:
     """The Node subclass behind a spec (for in-process construction)."""
     if spec.module == FAULT_WRAP_MODULE:  # --node TARGET --topic TOPIC
-        from wave_bringup.fault_wrap import factory
+        from wave_bringup.fault_wrap import factory  # lazy: rclpy, kept off --help
 
         return factory(spec.args[1], spec.args[3])  # type: ignore[return-value]
     if spec.command:
@@ -446,9 +442,7 @@ def node_class(spec: NodeSpec) -> type:
         )
         raise LookupError(msg)
     if spec.role == 'predictor':
-        import functools
-
-        from wave_predictor.nodes import PredictorNode
+        from wave_predictor.nodes import PredictorNode  # lazy: rclpy, kept off --help
 
         return functools.partial(PredictorNode, spec.args[1])  # type: ignore[return-value]
     mod = importlib.import_module(spec.module)

@@ -362,7 +362,7 @@ class Orchestrator:
     # ---- the run -------------------------------------------------------------------------
     def run(self) -> dict[str, Any]:
         """Run the experiment end to end; returns the result summary (also in metrics.json)."""
-        from wave_bringup.monitor import GraphMonitor
+        from wave_bringup.monitor import GraphMonitor  # lazy: rclpy only while a run is followed
 
         self._check_stop()  # a signal during the imports: nothing is started
         specs = self.prepare()
@@ -560,7 +560,7 @@ class Orchestrator:
         f = self.cfg.faults
         if not f.kill_role or 'fault_injected' in self.result or f.kill_role not in self.procs:
             return
-        from wave_sim.faults import fault_times
+        from wave_sim.faults import fault_times  # lazy: only with a process fault to inject
 
         at_s = fault_times(f, self.cfg.run.seed).kill
         if sim_time_s < at_s:
@@ -660,7 +660,9 @@ class Orchestrator:
             and rec.returncode not in (0, None)
             and not self.result.get('recorder_killed')
         ):
-            from wave_bringup.bag.reader import needs_recovery
+            from wave_bringup.bag.reader import (
+                needs_recovery,  # lazy: only when the recorder was killed
+            )
 
             try:
                 self.result['recorder_killed'] = needs_recovery(self.run_dir)
@@ -716,7 +718,7 @@ def _proc_state(pid: int) -> str:
 def _progress(total: float, enabled: bool) -> Any:
     if not enabled:
         return None
-    from tqdm import tqdm
+    from tqdm import tqdm  # lazy: only with a progress bar
 
     return tqdm(
         total=total,

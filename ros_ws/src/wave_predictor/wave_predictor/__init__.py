@@ -41,7 +41,7 @@ __all__ = sorted(_API)
 def __getattr__(name: str) -> _Any:
     """Lazy public API (``from wave_predictor import make_predictor``) without import-time cost."""
     if name in _API:
-        import importlib
+        import importlib  # lazy: attribute access loads its submodule (PEP 562)
 
         return getattr(importlib.import_module(_API[name]), name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -117,9 +117,11 @@ class PredictorNode(Node):
         pcfg = _declare(self, spec.config_cls)
         extra: dict[str, Any] = {}
         if predictor == 'oracle':
-            from wave_sim.sea import SeaConfig
-            from wave_sim.ship import ShipConfig
-            from wave_sim.wave_platform import WavePlatformLimits
+            from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
+            from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
+            from wave_sim.wave_platform import (
+                WavePlatformLimits,  # lazy: wave_sim for the oracle only
+            )
 
             sea = _declare(self, SeaConfig, 'sea.')
             ship = _declare(self, ShipConfig, 'ship.')

@@ -425,11 +425,11 @@ def node_parameters(name: str) -> dict[str, Any]:
     out = flatten(PredictorNodeConfig())
     out.update(flatten(spec.config_cls()))
     if name == 'oracle':
-        from wave_sim.sea import SeaConfig
-        from wave_sim.ship import ShipConfig
+        from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
+        from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
 
         out.update(flatten(SeaConfig(), 'sea.'))
-        from wave_sim.wave_platform import WavePlatformLimits
+        from wave_sim.wave_platform import WavePlatformLimits  # lazy: wave_sim for the oracle only
 
         out.update(flatten(ShipConfig(), 'ship.'))
         out.update(flatten(WavePlatformLimits(), 'wave_platform.'))
