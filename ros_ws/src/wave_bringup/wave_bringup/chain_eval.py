@@ -40,10 +40,10 @@ from wave_bringup.graph import (
     filter_design,
     lead_time_parts,
     predictor_params,
+    predictor_sections,
     skill_horizon,
 )
 from wave_predictor.registry import (
-    OracleScenario,
     PredictorNodeConfig,
     PredictorSettings,
     node_predictor,
@@ -152,18 +152,7 @@ def build_predictor(cfg: ExperimentConfig, name: str) -> Any:
         **flatten_fields(cfg.predictor, PredictorSettings),
         sample_dt_s=1.0 / cfg.run.control_rate_hz,
     )
-    extra: dict[str, Any] = {}
-    if name == 'oracle':
-        extra = {
-            'sea': cfg.sea,
-            'ship': cfg.ship,
-            'seed': cfg.run.seed,
-            'platform': cfg.wave_platform,
-            'physics_hz': cfg.world.physics_hz,
-            'scenario': OracleScenario(
-                cfg.run.scenario, cfg.run.step_height_m, cfg.run.step_time_s
-            ),
-        }
+    extra = predictor_sections(run_cfg)  # the oracle: what it mirrors of the simulator
     return node_predictor(name, settings, config, **extra)[0]
 
 

@@ -21,7 +21,7 @@ from typing import Any
 from hinf_filter.design import filter_delay_s, pass_band_max_hz
 from hinf_filter.node_config import HinfNodeConfig
 from wave_bringup.config import ExperimentConfig, config_hash, predictor_command
-from wave_predictor.registry import PredictorSettings
+from wave_predictor.registry import PredictorSettings, predictor_spec
 from wave_sim import actuator, sensor
 from wave_sim.faults import fault_times
 from wave_sim.run_config import SimRunConfig
@@ -223,33 +223,50 @@ def skill_horizon(cfg: ExperimentConfig) -> dict[str, Any]:
     return {'skill_horizon_s': sum(lead_time_parts(cfg).values())}
 
 
+def predictor_sections(cfg: ExperimentConfig) -> dict[str, Any]:
+    """The chosen predictor's extra parameter groups as config objects (factory keyword → object).
+
+    Its spec names them (``PredictorSpec.sections``: keyword → (prefix, config class)); each is
+    filled by field name from the experiment section named like the prefix (``sea.`` →
+    ``cfg.sea``), else from ``cfg.run`` (``sim.scenario``, ``seed``). The oracle gets the sea, the
+    ship, the wave platform's limits, the physics rate, the scenario and the seed this way.
+    """
+    spec = predictor_spec(cfg.run.predictor) if not predictor_command(cfg.run) else None
+    if spec is None or spec.sections is None:
+        return {}
+    out = {}
+    for kw, (prefix, cls) in spec.sections().items():
+        src = getattr(cfg, prefix.rstrip('.'), None) if prefix else None
+        values = {
+            f.name: getattr(src, f.name) if hasattr(src, f.name) else getattr(cfg.run, f.name)
+            for f in dataclasses.fields(cls)
+        }
+        out[kw] = cls(**values)
+    return out
+
+
 def predictor_params(cfg: ExperimentConfig) -> dict[str, Any]:
     """Parameters of the chosen predictor (its own section, unprefixed, as the node declares them).
 
-    The oracle also gets what it mirrors of the simulator, under the simulator's names: the sea,
-    the ship, the wave platform's limits, the physics rate, the scenario (sea or heave step) and
-    the seed (it reads the deck through the same platform limits, as wave_sim applies them), and as
-    input delay the sensor + filter delay (it forecasts the filtered input, which lags the true
-    deck by those).
+    Plus its extra parameter groups under their prefixes (:func:`predictor_sections`), and, for a
+    predictor with an ``input_delay_s`` field (the oracle), the sensor + filter delay: it forecasts
+    the filtered input, which lags the true deck by those.
     """
-    name = cfg.run.predictor
-    out = flatten(getattr(cfg.predictor, name))
-    if name == 'oracle':
+    section = getattr(cfg.predictor, cfg.run.predictor)
+    out = flatten(section)
+    if hasattr(section, 'input_delay_s'):
         parts = lead_time_parts(cfg)
         out['input_delay_s'] = parts['sensor_delay_s'] + parts['filter_delay_s']
-        out.update(flatten(cfg.sea, 'sea.'))
-        out.update(flatten(cfg.ship, 'ship.'))
-        out.update(flatten(cfg.wave_platform, 'wave_platform.'))
-        out['world.physics_hz'] = cfg.world.physics_hz
-        out.update(
-            {
-                'sim.scenario': cfg.run.scenario,
-                'sim.step_height_m': cfg.run.step_height_m,
-                'sim.step_time_s': cfg.run.step_time_s,
-            }
-        )
-        out['seed'] = cfg.run.seed
+    spec = predictor_spec(cfg.run.predictor)
+    sections = spec.sections() if spec.sections else {}
+    for kw, obj in predictor_sections(cfg).items():
+        out.update(flatten(obj, sections[kw][0]))
     return out
+
+
+def _observes_truth(cfg: ExperimentConfig) -> bool:
+    """The run's predictor subscribes /deck/pose_true (the oracle)."""
+    return not predictor_command(cfg.run) and predictor_spec(cfg.run.predictor).observes_truth
 
 
 def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
@@ -263,7 +280,7 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
         '/deck/pose_predicted': {'stewart_controller'} | rec,
         '/stewart/leg_command': {'wave_sim'} | rec,
         '/stewart/joint_states': {'stewart_controller'} | rec,
-        '/deck/pose_true': ({'wave_predictor'} if cfg.run.predictor == 'oracle' else set()) | rec,
+        '/deck/pose_true': ({'wave_predictor'} if _observes_truth(cfg) else set()) | rec,
         '/wave/elevation': set(rec),
         '/platform/pose': set(rec),
         '/diagnostics': set(rec),

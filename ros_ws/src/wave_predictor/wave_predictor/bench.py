@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from wave_predictor.registry import make_predictor
+from wave_predictor.registry import make_predictor, predictor_spec
 
 TARGET_US = {'fft_kalman': 500.0}
 
@@ -45,7 +45,7 @@ def bench(
     n_warm = int(round(warmup_s * rate_hz))
     out: dict[str, dict[str, float]] = {}
     for name in names:
-        extra = {'model': model} if name == 'oracle' else {}
+        extra = {'model': model} if predictor_spec(name).needs_model else {}
         pred = make_predictor(name, dt, **extra)
         cost = np.empty(t.size - n_warm)
         upd = np.empty(t.size - n_warm)

@@ -40,7 +40,7 @@ from rosbags.highlevel import AnyReader
 from tqdm import tqdm
 
 from wave_predictor.base import Predictor, PredictorError
-from wave_predictor.registry import make_predictor
+from wave_predictor.registry import make_predictor, predictor_spec
 from wave_predictor.scoring import (
     DOF_NAMES,
     Column,
@@ -388,19 +388,18 @@ class EvalResult:
 def _build(
     name: str, record: Record, col: int, n_warm: int, dt: float, overrides: dict[str, Any]
 ) -> Predictor:
-    if name == 'oracle':
+    spec = predictor_spec(name)
+    if spec.needs_model:  # reads the record's own deck model (the oracle)
         if record.model is None:
-            msg = 'the oracle needs the deck model: only synthetic records can be scored against it'
+            msg = f'{name} needs the deck model: only synthetic records can be scored against it'
             raise EvalError(msg)
         return make_predictor(
-            'oracle', dt, model=record.model, channels=(col,), **{'input_delay_s': 0.0, **overrides}
+            name, dt, model=record.model, channels=(col,), **{'input_delay_s': 0.0, **overrides}
         )
-    if name == 'ls_ar_ref':
+    if spec.needs_training:  # fitted on the warm-up part (ls_ar_ref)
         if n_warm < 16:
-            raise EvalError('ls_ar_ref needs a warm-up part to fit on (warmup_fraction > 0)')
-        return make_predictor(
-            'ls_ar_ref', dt, training=record.y[:n_warm, col : col + 1], **overrides
-        )
+            raise EvalError(f'{name} needs a warm-up part to fit on (warmup_fraction > 0)')
+        return make_predictor(name, dt, training=record.y[:n_warm, col : col + 1], **overrides)
     return make_predictor(name, dt, **overrides)
 
 

@@ -66,9 +66,6 @@ from scipy.spatial.transform import Rotation
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.registry import (
-    OracleScenario,
-    OracleSeed,
-    OracleWorld,
     PredictorNodeConfig,
     node_predictor,
     predictor_names,
@@ -115,28 +112,11 @@ class PredictorNode(Node):
         self.predictor_name = predictor
         self.cfg = _declare(self, PredictorNodeConfig)
         pcfg = _declare(self, spec.config_cls)
-        extra: dict[str, Any] = {}
-        if predictor == 'oracle':
-            from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
-            from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
-            from wave_sim.wave_platform import (
-                WavePlatformLimits,  # lazy: wave_sim for the oracle only
-            )
-
-            sea = _declare(self, SeaConfig, 'sea.')
-            ship = _declare(self, ShipConfig, 'ship.')
-            limits = _declare(self, WavePlatformLimits, 'wave_platform.')
-            physics_hz = _declare(self, OracleWorld, 'world.').physics_hz
-            scenario = _declare(self, OracleScenario, 'sim.')
-            seed = _declare(self, OracleSeed).seed
-            extra = {
-                'sea': sea,
-                'ship': ship,
-                'seed': seed,
-                'platform': limits,
-                'physics_hz': physics_hz,
-                'scenario': scenario,
-            }
+        # the spec's extra parameter groups (the oracle: what it mirrors of the simulator)
+        extra: dict[str, Any] = {
+            kw: _declare(self, cls, prefix)
+            for kw, (prefix, cls) in (spec.sections() if spec.sections else {}).items()
+        }
         self.predictor: Predictor
         self.predictor, self.predictor_config = node_predictor(predictor, self.cfg, pcfg, **extra)
 
@@ -171,18 +151,14 @@ class PredictorNode(Node):
         self.qos_watch = qw = QosWatch(self)
         self.pub = qw.publisher(Path, DECK_POSE_PREDICTED)
         self.sub = qw.subscription(PoseStamped, DECK_POSE_FILTERED, self._on_pose)
-        if predictor == 'oracle':
+        self.spec = spec
+        if spec.observes_truth:
             self.sub_true = qw.subscription(PoseStamped, DECK_POSE_TRUE, self._on_truth)
         self.diag = DiagnosticsPublisher(self, hardware_id=NODE_NAME)
         self.diag_timer = self.create_timer(
             self.cfg.diagnostics_period_s, self._publish_diagnostics
         )
-        label = ''
-        if predictor == 'oracle':
-            label = (
-                f" [ORACLE: simulation only, reads the future from the seed; the {extra['scenario'].scenario} "
-                f"deck through a replica of the wave platform's limits at {extra['physics_hz']:g} Hz]"
-            )
+        label = f' [{spec.label}]' if spec.label else ''
         self.get_logger().info(
             f'{NODE_NAME}: predictor {predictor}{label}, horizon {self.cfg.horizon_s} s, '
             f'{n} poses every {self.cfg.path_dt_s} s, nominal input period {self.cfg.sample_dt_s} s, '
@@ -396,7 +372,7 @@ class PredictorNode(Node):
         ):
             if key in st:
                 vals[key] = st[key]
-        if self.predictor_name == 'oracle':
+        if self.spec.observes_truth:
             vals['truth_samples'] = self.truth_samples
         if self.predictor_faults:
             vals['predictor_fault_first'] = self._fault_first
@@ -425,8 +401,8 @@ class PredictorNode(Node):
         if new_rej:
             parts.append('rejected inputs in the last period')
         msg = '; '.join(parts) or 'ok'
-        if self.predictor_name == 'oracle':
-            msg = 'ORACLE (simulation only): ' + msg
+        if self.spec.label:
+            msg = f'{self.spec.label}: {msg}'
         self.diag.publish(self.diagnostics_values(), level=level, message=msg)
         self._event = ''
 

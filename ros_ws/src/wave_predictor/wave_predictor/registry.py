@@ -144,6 +144,19 @@ class PredictorSpec(NamedTuple):
     summary: str
     node: bool  # has a ROS node executable
     origin: str = 'built-in'  # or the plugin's 'distribution version (entry point value)'
+    #: extra parameter groups of its node: factory keyword → (ROS parameter prefix, config
+    #: dataclass), filled by the graph from the experiment section named like the prefix (else
+    #: from ``run``) by field name; a callable, so a simulator-side class is imported on use only
+    sections: Callable[[], dict[str, tuple[str, type]]] | None = None
+    #: its node also subscribes /deck/pose_true and feeds ``observe_truth`` (simulation only)
+    observes_truth: bool = False
+    #: said first in its node's log and /diagnostics message ('' for an ordinary predictor)
+    label: str = ''
+    #: offline evaluation (predict-eval, bench): it reads the record's deck model (``model=``,
+    #: ``channels=``, no input delay), so only synthetic records can score it
+    needs_model: bool = False
+    #: offline evaluation: fitted on the warm-up part of the record (``training=``)
+    needs_training: bool = False
 
 
 #: entry-point group of predictor plugins (``[project.entry-points."wavecomp.predictors"]``)
@@ -254,17 +267,34 @@ def predictor_names(node_only: bool = True) -> tuple[str, ...]:
     return (*builtin, *sorted(plugin_entry_points()))
 
 
+def _oracle_sections() -> dict[str, tuple[str, type]]:
+    """What the oracle's node mirrors of the simulator, under the simulator's parameter names."""
+    from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
+    from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
+    from wave_sim.wave_platform import WavePlatformLimits  # lazy: wave_sim for the oracle only
+
+    return {
+        'sea': ('sea.', SeaConfig),
+        'ship': ('ship.', ShipConfig),
+        'platform': ('wave_platform.', WavePlatformLimits),
+        'world': ('world.', OracleWorld),
+        'scenario': ('sim.', OracleScenario),
+        'seed': ('', OracleSeed),
+    }
+
+
 def _oracle(
     dt: float,
     cfg: OracleConfig,
     model: Any = None,
     sea: Any = None,
     ship: Any = None,
-    seed: int = 1,
+    seed: int | OracleSeed = 1,
     channels: tuple[int, ...] = (0, 1, 2),
     platform: Any = None,
     physics_hz: float | None = None,
     scenario: OracleScenario | None = None,
+    world: OracleWorld | None = None,
 ) -> Predictor:
     """The oracle of ``model`` (else wave_sim's deck target for sea/ship/seed or the step ``scenario``).
 
@@ -272,6 +302,10 @@ def _oracle(
     at ``physics_hz`` (default OracleWorld's), as the simulator applies it; without it the oracle
     forecasts the target itself (offline records made of the model alone).
     """
+    if isinstance(seed, OracleSeed):  # as its node's parameter groups give them
+        seed = seed.seed
+    if world is not None:
+        physics_hz = world.physics_hz
     step = scenario is not None and scenario.scenario == 'step'
     if model is None:
         model = (
@@ -346,18 +380,33 @@ PREDICTORS: dict[str, PredictorSpec] = {
         _oracle,
         'ORACLE, simulation only: the seeded deck model read ahead (upper bound)',
         True,
+        sections=_oracle_sections,
+        observes_truth=True,
+        label='ORACLE (simulation only)',
+        needs_model=True,
     ),
     'ls_ar_ref': PredictorSpec(
         LsArConfig,
         _ls_ar,
         'reference: batch least-squares AR(30 s) fitted on a training record, frozen',
         False,
+        needs_training=True,
     ),
 }
 
 #: extra keyword arguments a factory takes besides config fields
 _EXTRA = {
-    'oracle': ('model', 'sea', 'ship', 'seed', 'channels', 'platform', 'physics_hz', 'scenario'),
+    'oracle': (
+        'model',
+        'sea',
+        'ship',
+        'seed',
+        'channels',
+        'platform',
+        'physics_hz',
+        'scenario',
+        'world',
+    ),
     'ls_ar_ref': ('training',),
 }
 
@@ -412,11 +461,10 @@ def node_predictor(
 def node_parameters(name: str) -> dict[str, Any]:
     """Flat default ROS parameters of a predictor node (``{'horizon_s': 1.0, 'window_s': 60.0, ...}``).
 
-    Node config + the predictor's config (unprefixed); the oracle adds what it mirrors of
-    wave_sim under wave_sim's own names: ``sea.*``, ``ship.*`` (SeaConfig/ShipConfig),
-    ``wave_platform.*`` (WavePlatformLimits), ``world.physics_hz`` (:class:`OracleWorld`),
-    ``sim.scenario``/``sim.step_height_m``/``sim.step_time_s`` (:class:`OracleScenario`), and
-    ``seed``. Pure (no rclpy): for params files and the orchestrator.
+    Node config + the predictor's config (unprefixed) + its spec's extra parameter groups under
+    their prefixes (the oracle: what it mirrors of wave_sim under wave_sim's own names: ``sea.*``,
+    ``ship.*``, ``wave_platform.*``, ``world.physics_hz``, ``sim.scenario`` / ``sim.step_height_m``
+    / ``sim.step_time_s`` and ``seed``). Pure (no rclpy): for params files and the orchestrator.
     """
     spec = predictor_spec(name)
     if not spec.node:
@@ -424,16 +472,6 @@ def node_parameters(name: str) -> dict[str, Any]:
         raise ConfigError(msg)
     out = flatten(PredictorNodeConfig())
     out.update(flatten(spec.config_cls()))
-    if name == 'oracle':
-        from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
-        from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
-
-        out.update(flatten(SeaConfig(), 'sea.'))
-        from wave_sim.wave_platform import WavePlatformLimits  # lazy: wave_sim for the oracle only
-
-        out.update(flatten(ShipConfig(), 'ship.'))
-        out.update(flatten(WavePlatformLimits(), 'wave_platform.'))
-        out.update(flatten(OracleWorld(), 'world.'))
-        out.update(flatten(OracleScenario(), 'sim.'))
-        out.update(flatten(OracleSeed()))
+    for prefix, cls in (spec.sections() if spec.sections else {}).values():
+        out.update(flatten(cls(), prefix))
     return out
