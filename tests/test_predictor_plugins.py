@@ -351,3 +351,40 @@ def test_check_predictor_passes_the_examples_and_names_what_a_sloppy_node_breaks
         'duplicate stamp not answered',
         'heartbeat on /diagnostics as /wave_predictor',
     }, r.stdout
+
+
+MUTE_NODE = '''
+import sys
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+rclpy.init(args=sys.argv)
+node = rclpy.create_node('mute')
+node.create_publisher(Path, '/deck/pose_predicted', QOS)
+node.create_subscription(PoseStamped, '/deck/pose_filtered', lambda m: None, QOS)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+'''
+
+
+def test_check_predictor_stops_early_on_a_node_that_never_answers(tmp_path: Path) -> None:
+    """A node that connects but never answers fails 'answers the inputs' after MAX_MISSES
+    deadlines, instead of waiting out every tick."""
+    from wave_bringup.check_predictor import MAX_MISSES
+
+    mute = tmp_path / 'mute.py'
+    mute.write_text(MUTE_NODE)
+    r = wavecomp(
+        ['check-predictor', '--command', f'{sys.executable} {mute}', '--deadline', '0.2'], '',
+        timeout=120.0,
+    )  # fmt: skip
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'FAIL  answers the inputs' in r.stdout
+    assert (
+        f'no answer to {MAX_MISSES} inputs in a row (stopped after {MAX_MISSES} inputs' in r.stdout
+    )

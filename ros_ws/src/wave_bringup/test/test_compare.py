@@ -26,6 +26,7 @@ from wave_bringup.compare import (
     RunRecord,
     RunSpec,
     _pm,
+    compare_main,
     matrix,
     parse_predictors,
     parse_sea_states,
@@ -49,6 +50,11 @@ def test_parse_matrix_arguments() -> None:
     for bad in ('5-1', 'a', '', '1-x'):
         with pytest.raises(CompareError, match='seed'):
             parse_seeds(bad)
+    with pytest.raises(CompareError, match='more than 10000 seeds'):  # refused before it is built
+        parse_seeds('1-100000000')
+    with pytest.raises(CompareError, match=r'outside the seeds allowed, \[0, 2147483647\]'):
+        parse_seeds('2147483648')
+    assert parse_seeds('2147483647') == [2147483647]
     assert parse_sea_states('3,4,5') == ['beaufort_3', 'beaufort_4', 'beaufort_5']
     assert parse_sea_states('b4, wmo_3,beaufort_4') == ['beaufort_4', 'wmo_3']
     with pytest.raises(CompareError, match='not a sea preset'):
@@ -347,3 +353,26 @@ def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) ->
         'persistence_beaufort_4_s3': 'not run: interrupted by SIGTERM',
     }
     assert signal.getsignal(signal.SIGTERM) is before  # the handlers are put back
+
+
+@pytest.mark.parametrize(
+    ('extra', 'message'),
+    [
+        (['--jobs', '0'], '--jobs must be in [1, 64], got 0'),
+        (['--jobs', '1000'], '--jobs must be in [1, 64], got 1000'),
+        (['--out', '{file}'], 'exists and is not a directory'),
+    ],
+)
+def test_bad_campaign_arguments_exit_2_before_any_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
+) -> None:
+    a_file = tmp_path / 'a_file'
+    a_file.write_text('x')
+    ran: list[object] = []
+    argv = ['--predictors', 'persistence', '--sea-states', '4', '--seeds', '1']
+    argv += [e.format(file=a_file) for e in extra]
+    if '--out' not in extra:
+        argv += ['--out', str(tmp_path / 'out')]
+    code = compare_main(argv, runner=lambda *a, **k: ran.append(a))  # type: ignore[arg-type]
+    assert code == 2 and not ran
+    assert message in capsys.readouterr().err

@@ -54,6 +54,12 @@ CONNECT_S = 30.0
 QUIET_S = 0.3
 #: tolerance on a pose stamp against t + i·path_dt_s [ns] (rounding to whole nanoseconds)
 STAMP_TOL_NS = 1000
+#: answerable inputs in a row without an answer after which the check stops
+MAX_MISSES = 20
+
+
+class _Unresponsive(Exception):
+    """The predictor stopped answering (args[0]: inputs sent)."""
 
 
 @dataclass
@@ -200,8 +206,15 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
             rows.append(Check('starts and connects', True, f'domain {lease.domain_id}'))
             t_ns = [3 * NS]
 
-            def send(stamp: int, pose: tuple[float, ...] | None, quat: Any = None) -> bool:
-                """Publish /clock and a pose stamped ``stamp``; True if answered in time."""
+            streak = [0]  # inputs in a row without an answer
+
+            def send(
+                stamp: int, pose: tuple[float, ...] | None, quat: Any = None, expect: bool = True
+            ) -> bool:
+                """Publish /clock and a pose stamped ``stamp``; True if answered in time.
+
+                MAX_MISSES answerable inputs in a row without an answer end the check
+                (:class:`_Unresponsive`): a dead or starved node costs seconds, not minutes."""
                 clock = Clock()
                 ns_to_stamp(stamp, clock.clock)
                 clock_pub.publish(clock)
@@ -224,6 +237,10 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
                 ok = spin_until(ex, lambda: stamp in probe.answers, deadline_s, 0.002)
                 if not ok:
                     probe.missed.append(stamp)
+                if expect:
+                    streak[0] = 0 if ok else streak[0] + 1
+                    if streak[0] >= MAX_MISSES:
+                        raise _Unresponsive(len(sent_at))
                 return ok
 
             def tick(pose: tuple[float, ...] | None = None, quat: Any = None) -> int:
@@ -232,56 +249,68 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
                 send(s, deck_pose(s / NS) if pose is None and quat is None else pose, quat)
                 return s
 
-            warm = [tick() for _ in range(warmup)]
-            rows += _answer_checks(probe, warm, deadline_s)
-            rows += _path_checks(probe, warm, n_poses, path_dt_ns, max_pos, max_ang)
-            t_ns[0] += dt_ns
-            s_nan = t_ns[0]
-            send(s_nan, None)  # an all-NaN sample: the filter's answer to a frozen sensor
-            rows.append(_answered('NaN input answered (coast or empty Path)', probe, s_nan))
-            s_zq = tick(pose=deck_pose((t_ns[0] + dt_ns) / NS), quat=(0.0, 0.0, 0.0, 0.0))
-            rows.append(_answered('zero-quaternion input answered', probe, s_zq))
-            last = t_ns[0]
-            rows.append(
-                _silent('out-of-order stamp not answered', probe, ex, send, last - dt_ns // 2)
-            )
-            n_before = len(probe.answers.get(last, []))
-            send(last, deck_pose(last / NS))
-            spin_for(ex, QUIET_S)
-            extra = len(probe.answers.get(last, [])) - n_before
-            rows.append(
-                Check(
-                    'duplicate stamp not answered',
-                    extra == 0,
-                    'no second Path' if extra == 0 else f'{extra} more Paths for stamp {last}',
+            try:
+                warm = [tick() for _ in range(warmup)]
+                rows += _answer_checks(probe, warm, deadline_s)
+                rows += _path_checks(probe, warm, n_poses, path_dt_ns, max_pos, max_ang)
+                t_ns[0] += dt_ns
+                s_nan = t_ns[0]
+                send(s_nan, None)  # an all-NaN sample: the filter's answer to a frozen sensor
+                rows.append(_answered('NaN input answered (coast or empty Path)', probe, s_nan))
+                s_zq = tick(pose=deck_pose((t_ns[0] + dt_ns) / NS), quat=(0.0, 0.0, 0.0, 0.0))
+                rows.append(_answered('zero-quaternion input answered', probe, s_zq))
+                last = t_ns[0]
+                rows.append(
+                    _silent('out-of-order stamp not answered', probe, ex, send, last - dt_ns // 2)
                 )
-            )
-            frozen_pose = deck_pose(t_ns[0] / NS)
-            frozen = [tick(pose=frozen_pose) for _ in range(20)]
-            got = sum(1 for s in frozen if s in probe.answers)
-            rows.append(Check('frozen (constant) input answered', got == 20, f'{got}/20 ticks'))
-            t_ns[0] += 2 * gap_ns
-            after = [tick() for _ in range(100)]
-            got = [s for s in after if s in probe.answers]
-            full = sum(1 for s in after[-20:] if s in probe.answers and probe.answers[s][0].poses)
-            rows.append(
-                Check(
-                    f'after a {2 * gap_ns / NS:g} s gap: answered, forecasts again',
-                    len(got) == len(after) and full == 20,
-                    f'{len(got)}/{len(after)} answered, {full}/20 of the last with poses',
+                n_before = len(probe.answers.get(last, []))
+                send(last, deck_pose(last / NS), expect=False)  # a duplicate: no answer due
+                spin_for(ex, QUIET_S)
+                extra = len(probe.answers.get(last, [])) - n_before
+                rows.append(
+                    Check(
+                        'duplicate stamp not answered',
+                        extra == 0,
+                        'no second Path' if extra == 0 else f'{extra} more Paths for stamp {last}',
+                    )
                 )
-            )
-            spin_for(ex, 0.2)
-            name = f'/{spec.node_name}'
-            rows.append(
-                Check(
-                    f'heartbeat on /diagnostics as {name}',
-                    name in probe.diag_names,
-                    'seen'
-                    if name in probe.diag_names
-                    else f'statuses seen: {sorted(probe.diag_names)}',
+                frozen_pose = deck_pose(t_ns[0] / NS)
+                frozen = [tick(pose=frozen_pose) for _ in range(20)]
+                got = sum(1 for s in frozen if s in probe.answers)
+                rows.append(Check('frozen (constant) input answered', got == 20, f'{got}/20 ticks'))
+                t_ns[0] += 2 * gap_ns
+                after = [tick() for _ in range(100)]
+                got = [s for s in after if s in probe.answers]
+                full = sum(
+                    1 for s in after[-20:] if s in probe.answers and probe.answers[s][0].poses
                 )
-            )
+                rows.append(
+                    Check(
+                        f'after a {2 * gap_ns / NS:g} s gap: answered, forecasts again',
+                        len(got) == len(after) and full == 20,
+                        f'{len(got)}/{len(after)} answered, {full}/20 of the last with poses',
+                    )
+                )
+                spin_for(ex, 0.2)
+                name = f'/{spec.node_name}'
+                rows.append(
+                    Check(
+                        f'heartbeat on /diagnostics as {name}',
+                        name in probe.diag_names,
+                        'seen'
+                        if name in probe.diag_names
+                        else f'statuses seen: {sorted(probe.diag_names)}',
+                    )
+                )
+            except _Unresponsive as exc:
+                rows.append(
+                    Check(
+                        'answers the inputs',
+                        False,
+                        f'no answer to {MAX_MISSES} inputs in a row (stopped after {exc.args[0]} '
+                        f'inputs, deadline {deadline_s:g} s each)',
+                    )
+                )
             if proc.poll() is not None:
                 rows.append(Check('still running', False, f'exited with code {proc.returncode}'))
         finally:
@@ -391,7 +420,7 @@ def _answered(name: str, probe: Probe, stamp: int) -> Check:
 
 def _silent(name: str, probe: Probe, ex: Any, send: Any, stamp: int) -> Check:
 
-    send(stamp, deck_pose(stamp / 1e9))
+    send(stamp, deck_pose(stamp / 1e9), expect=False)
     spin_for(ex, QUIET_S)
     ok = stamp not in probe.answers
     probe.missed = [s for s in probe.missed if s != stamp]

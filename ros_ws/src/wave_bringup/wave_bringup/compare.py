@@ -83,6 +83,13 @@ class CompareError(ValueError):
 
 
 # ------------------------------------------------------------------------------------- matrix
+#: the largest seed a run takes (run.seed) and the most seeds one campaign may ask for
+MAX_SEED = 2**31 - 1
+MAX_SEEDS = 10_000
+#: the most runs at a time (each is five node processes)
+MAX_JOBS = 64
+
+
 def parse_seeds(text: str) -> list[int]:
     """``'1-5'``, ``'1,3,8'``, ``'1-3,8'`` → sorted distinct seeds."""
     out: set[int] = set()
@@ -96,14 +103,20 @@ def parse_seeds(text: str) -> list[int]:
                 lo, hi = int(a), int(b)
                 if hi < lo:
                     raise ValueError
-                out.update(range(lo, hi + 1))
             else:
-                out.add(int(part))
+                lo = hi = int(part)
         except ValueError:
             msg = f'--seeds: {part!r} is not a seed or a range a-b (e.g. 1-5 or 1,2,7)'
             raise CompareError(msg) from None
-    if not out or min(out) < 0:
-        msg = f'--seeds: {text!r} gives no non-negative seed'
+        if lo < 0 or hi > MAX_SEED:
+            msg = f'--seeds: {part!r} is outside the seeds allowed, [0, {MAX_SEED}]'
+            raise CompareError(msg)
+        if hi - lo + 1 + len(out) > MAX_SEEDS:  # checked before the range is built
+            msg = f'--seeds: {text!r} asks for more than {MAX_SEEDS} seeds'
+            raise CompareError(msg)
+        out.update(range(lo, hi + 1))
+    if not out:
+        msg = f'--seeds: {text!r} gives no seed'
         raise CompareError(msg)
     return sorted(out)
 
@@ -725,8 +738,8 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
         predictors = parse_predictors(args.predictors)
         seas = parse_sea_states(args.sea_states)
         seeds = parse_seeds(args.seeds)
-        if args.jobs < 1:
-            raise CompareError(f'--jobs must be >= 1, got {args.jobs}')
+        if not 1 <= args.jobs <= MAX_JOBS:
+            raise CompareError(f'--jobs must be in [1, {MAX_JOBS}], got {args.jobs}')
         base = _parse_set(args.set or [])
         run = base.setdefault('run', {})
         if args.duration is not None:
@@ -751,7 +764,13 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
             file=sys.stderr,
         )
         return 2
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        if out.exists() and not out.is_dir():
+            raise NotADirectoryError(f'{out} exists and is not a directory')
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f'wavecomp compare: --out {out}: {exc.strerror or exc}', file=sys.stderr)
+        return 2
 
     def make_cfg(spec: RunSpec) -> Any:
         over = json.loads(json.dumps(base))
