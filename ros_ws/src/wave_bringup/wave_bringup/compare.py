@@ -699,9 +699,16 @@ def build_parser() -> argparse.ArgumentParser:
         default='3,4,5',
         help="Beaufort numbers or presets, e.g. 3,4,5 or wmo_3 (default 3,4,5)",
     )
-    p.add_argument('--seeds', default='1-5', help='seeds: 1-5, 1,2,7 or 1-3,8 (default 1-5)')
     p.add_argument(
-        '--jobs', type=int, default=1, help='runs at a time (each is 5 node processes; default 1)'
+        '--seeds',
+        default='1-5',
+        help=f'seeds: 1-5, 1,2,7 or 1-3,8 (default 1-5; at most {MAX_SEEDS}, each in [0, {MAX_SEED}])',
+    )
+    p.add_argument(
+        '--jobs',
+        type=int,
+        default=1,
+        help=f'runs at a time, 1-{MAX_JOBS} (each is 5 node processes; default 1)',
     )
     p.add_argument('--duration', type=float, help='sim time per run [s] (default: the config, 120)')
     p.add_argument(
