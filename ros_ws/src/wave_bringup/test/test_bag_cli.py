@@ -82,6 +82,29 @@ def test_replay_cli(tmp_path: Path, ros_domain_id: int, capsys: pytest.CaptureFi
         replay_main([str(bag), '--domain-id', '999'])
 
 
+@pytest.mark.parametrize(
+    ('args', 'message'),
+    [
+        (['--start', 'nan'], 'start must be a finite number >= 0 s, got nan'),
+        (['--start', 'inf'], 'start must be a finite number >= 0 s, got inf'),
+        (['--delay', '-1'], 'delay must be a finite number >= 0 s, got -1.0'),
+        (['--wait-for-subscribers', 'nan'], 'wait-for-subscribers must be a finite number'),
+        (['--rate', 'inf'], 'rate must be a finite number > 0, got inf'),
+    ],
+)
+def test_replay_refuses_a_time_argument_that_is_not_a_finite_duration(
+    tmp_path: Path,
+    ros_domain_id: int,
+    capsys: pytest.CaptureFixture[str],
+    args: list[str],
+    message: str,
+) -> None:
+    """Exit 2 naming the argument (was a ValueError traceback for nan, silence for -1)."""
+    bag = small_bag(tmp_path / 'run')
+    assert replay_main([str(bag), *args, '--quiet', '--domain-id', str(ros_domain_id)]) == 2
+    assert message in capsys.readouterr().err
+
+
 def test_parse_remaps() -> None:
     assert parse_remaps(['a:=b', '/c/d:=e']) == {'/a': '/b', '/c/d': '/e'}
     with pytest.raises(BagError):

@@ -19,6 +19,7 @@ does what ``ros2 bag play`` does:
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -121,12 +122,17 @@ def replay_bag(
 
     from wavecomp_common.contract import CLOCK_QOS  # lazy: imports rclpy (as above)
 
-    if not rate > 0:
-        msg = f'rate must be > 0, got {rate}'
+    if not (rate > 0 and math.isfinite(rate)):
+        msg = f'rate must be a finite number > 0, got {rate}'
         raise BagError(msg)
-    if start_s < 0:
-        msg = f'start must be >= 0 s, got {start_s}'
-        raise BagError(msg)
+    for name, value in (
+        ('start', start_s),
+        ('delay', delay_s),
+        ('wait-for-subscribers', wait_for_subscribers_s),
+    ):
+        if not (math.isfinite(value) and value >= 0):
+            msg = f'{name} must be a finite number >= 0 s, got {value}'
+            raise BagError(msg)
     info = bag_info(bag)
     remap = {_absolute(k): _absolute(v) for k, v in (remap or {}).items()}
     wanted = None if topics is None else {_absolute(t) for t in topics}
