@@ -187,4 +187,7 @@ def test_cli_refuses_a_bad_launch_prefix_before_starting(
     assert "unknown node role 'wave_simulator'" in capsys.readouterr().err
     assert wavecomp(['run', '--out', str(tmp_path), '--launch-prefix', 'wave_sim=']) == 2
     assert 'ROLE=COMMAND' in capsys.readouterr().err
+    twice = ['--launch-prefix', 'wave_sim=nice', '--launch-prefix', 'wave_sim=taskset -c 1']
+    assert wavecomp(['run', '--out', str(tmp_path), *twice]) == 2  # was: the last one silently won
+    assert "role 'wave_sim' is given twice" in capsys.readouterr().err
     assert not any(tmp_path.iterdir()), 'nothing may be started or written on a bad launch prefix'

@@ -155,6 +155,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
+        if role.strip() in prefix:
+            print(
+                f'wavecomp: --launch-prefix {item!r}: role {role.strip()!r} is given twice '
+                '(one launch prefix per node; chain the commands in one)',
+                file=sys.stderr,
+            )
+            return 2
         try:
             prefix[role.strip()] = shlex.split(command)
         except ValueError as exc:  # an unterminated quote or a trailing backslash
