@@ -268,3 +268,25 @@ def test_synthetic_input_and_oracle(tmp_path: Path) -> None:
     data = json.loads(out.read_text())
     assert data['oracle']['0.5'] < 1e-9 and data['oracle']['2'] < 1e-9
     assert data['persistence']['2'] > 0.5
+
+
+def test_a_bom_header_is_read_and_a_constant_column_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A CSV saved with a UTF-8 byte-order mark (spreadsheets do) is read like one without; a
+    constant column exits 2 (NRMSE = RMSE/std is undefined) instead of printing inf with rc 0."""
+    t = np.arange(400) * 0.5
+    plain = tmp_path / 'plain.csv'
+    rows = ''.join(f'{a},{b:.6f}\n' for a, b in zip(t, np.sin(0.6 * t)))
+    plain.write_text('t_s,heave\n' + rows)
+    bom = tmp_path / 'bom.csv'
+    bom.write_bytes(b'\xef\xbb\xbf' + plain.read_bytes())
+    args = ['--predictor', 'persistence', '--horizons', '1', '--quiet']
+    assert eval_cli.main(['--input', str(plain), *args]) == 0
+    out_plain = capsys.readouterr().out
+    assert eval_cli.main(['--input', str(bom), *args]) == 0
+    assert capsys.readouterr().out.replace('bom.csv', 'plain.csv') == out_plain
+    const = tmp_path / 'const.csv'
+    const.write_text('t_s,heave\n' + ''.join(f'{a},0.25\n' for a in t))
+    assert eval_cli.main(['--input', str(const), *args]) == 2
+    assert 'column heave: the record is constant (0.25)' in capsys.readouterr().err

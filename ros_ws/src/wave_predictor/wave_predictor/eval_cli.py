@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from wave_predictor.base import PredictorError
@@ -194,6 +195,13 @@ def main(argv: list[str] | None = None) -> int:
             record = resample(record, args.resample_hz)
         record = truncate(record, args.max_samples)
         col = record.column(args.column)
+        truth = np.asarray(record.truth_y)[:, col]
+        if not np.ptp(truth) > 0.0:
+            msg = (
+                f'column {record.names[col]}: the record is constant ({float(truth[0])!r}): '
+                'NRMSE = RMSE / std is undefined'
+            )
+            raise EvalError(msg)
         results = []
         for name in names:
             results.append(

@@ -155,7 +155,7 @@ def load_csv(path: str | Path) -> Record:
     """CSV with a header: ``t_s`` plus one or more numeric columns (truth = input)."""
     path = Path(path)
     try:
-        with path.open(newline='') as fh:
+        with path.open(newline='', encoding='utf-8-sig') as fh:  # a BOM is not part of t_s
             header = next(csv.reader(fh))
         data = np.loadtxt(path, delimiter=',', skiprows=1, ndmin=2)
     except (OSError, StopIteration, ValueError) as exc:
