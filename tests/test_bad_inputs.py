@@ -549,3 +549,14 @@ def test_discovery_range_off_and_a_yes_for_a_bool(tmp_path: Path) -> None:
     ok = wavecomp(['config', '--set', 'run.discovery_range=OFF'], tmp_path)
     assert ok.returncode == 0 and "discovery_range: 'OFF'" in ok.stdout, ok.stderr
     assert_refused(wavecomp(['config', '--set', 'run.record=yes'], tmp_path), 'run.record', 'yes')
+
+
+@pytest.mark.parametrize('command', ['bag info', 'replay'])
+def test_a_bag_whose_metadata_yaml_is_binary_is_refused(tmp_path: Path, command: str) -> None:
+    """metadata.yaml overwritten with non-UTF-8 bytes (0xb1 cannot start a UTF-8 sequence): exit 2
+    naming the file (was a UnicodeDecodeError traceback with exit 1)."""
+    bag = small_bag(tmp_path / 'run')
+    (bag / 'metadata.yaml').write_bytes(b'\xb1\xff\xfe' + GARBAGE)
+    argv = ['bag', 'info', str(bag)] if command == 'bag info' else ['replay', str(bag), '--quiet']
+    proc = wavecomp(argv, tmp_path)
+    assert_refused(proc, str(bag / 'metadata.yaml'), 'not a rosbag2 metadata file', 'not UTF-8')

@@ -66,6 +66,9 @@ def _load_metadata(directory: Path) -> dict[str, Any] | None:
     try:
         data = yaml.safe_load(path.read_text())
         meta = data['rosbag2_bagfile_information']
+    except UnicodeDecodeError:  # binary garbage where the YAML should be
+        msg = f'{path}: not a rosbag2 metadata file (not UTF-8 text)'
+        raise BagError(msg) from None
     except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
         msg = f'{path}: not a rosbag2 metadata file ({exc!r})'
         raise BagError(msg) from None
