@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +23,7 @@ from wavecomp_common.config import (
     to_mapping,
     validate,
 )
-from wavecomp_common.domain import lease_domain
+from wavecomp_common.domain import LOCK_DIR_ENV, lease_domain, lock_dir
 from wavecomp_common.pose import (
     pose_is_finite,
     pose_to_vector,
@@ -100,3 +105,25 @@ def test_domain_leases_are_exclusive() -> None:
             assert c.domain_id not in (a.domain_id, b.domain_id)
     with lease_domain(preferred=a.domain_id) as d:  # released: can be had again
         assert d.domain_id == a.domain_id
+
+
+def test_the_domain_locks_are_machine_wide_whatever_tmpdir_says(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """DDS domains are machine-wide: a process whose $TMPDIR differs (another shell, user or test
+    session) must not lease a domain another process holds (it did, with the locks under $TMPDIR)."""
+
+    monkeypatch.delenv(LOCK_DIR_ENV, raising=False)
+    monkeypatch.setattr(tempfile, 'tempdir', str(tmp_path))
+    assert lock_dir() == Path('/tmp/wavecomp_domains')
+    with lease_domain() as held:
+        probe = (
+            'import sys; from wavecomp_common.domain import lease_domain; '
+            f'sys.exit(0 if lease_domain(preferred={held.domain_id}).domain_id != '
+            f'{held.domain_id} else 1)'
+        )
+        env = {k: v for k, v in os.environ.items() if k != LOCK_DIR_ENV}
+        env['TMPDIR'] = str(tmp_path)
+        assert subprocess.run([sys.executable, '-c', probe], env=env, timeout=60).returncode == 0
+    monkeypatch.setenv(LOCK_DIR_ENV, str(tmp_path / 'locks'))
+    assert lock_dir() == tmp_path / 'locks' and (tmp_path / 'locks').is_dir()

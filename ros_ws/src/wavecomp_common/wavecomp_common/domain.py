@@ -1,8 +1,10 @@
 """ROS_DOMAIN_ID allocation: every run and every test gets a domain no other live process holds.
 
-A domain is held by an exclusive ``flock`` on ``$TMPDIR/wavecomp_domains/<id>.lock`` for as long as
+A domain is held by an exclusive ``flock`` on ``/tmp/wavecomp_domains/<id>.lock`` for as long as
 the returned :class:`DomainLease` is open, so parallel runs (``wavecomp compare --jobs``) and
-parallel test sessions never share DDS traffic. Fast DDS supports ids 0-232 with default ports;
+parallel test sessions never share DDS traffic. DDS domains are machine-wide, so the lock
+directory is too (:func:`lock_dir`: not ``$TMPDIR``, which differs between shells, users and
+pytest sessions; ``WAVECOMP_DOMAIN_LOCK_DIR`` overrides it). Fast DDS supports ids 0-232 with default ports;
 0 is left to the user's own ROS graph.
 
 The orchestrator passes the lease's file descriptor on to every node process it starts
@@ -54,10 +56,36 @@ class DomainLease:
         self.close()
 
 
-def lease_domain(preferred: int | None = None) -> DomainLease:
-    """Lease a free domain id, trying ``preferred`` first, then ids from a pid-dependent start."""
+#: environment variable naming another lock directory (e.g. on a machine without a shared /tmp)
+LOCK_DIR_ENV = 'WAVECOMP_DOMAIN_LOCK_DIR'
+
+
+def lock_dir() -> Path:
+    """The machine-wide directory of the domain locks: $WAVECOMP_DOMAIN_LOCK_DIR, else
+    /tmp/wavecomp_domains (world-writable and sticky, like /tmp, so every user's runs share it);
+    only if /tmp cannot hold it, the per-user temporary directory."""
+    given = os.environ.get(LOCK_DIR_ENV)
+    if given:
+        root = Path(given)
+        root.mkdir(parents=True, exist_ok=True)
+        return root
+    root = Path('/tmp') / 'wavecomp_domains'
+    try:
+        if not root.is_dir():
+            root.mkdir(exist_ok=True)
+            os.chmod(root, 0o1777)
+        if os.access(root, os.W_OK | os.X_OK):
+            return root
+    except OSError:
+        pass
     root = Path(tempfile.gettempdir()) / 'wavecomp_domains'
     root.mkdir(parents=True, exist_ok=True)
+    return root
+
+
+def lease_domain(preferred: int | None = None) -> DomainLease:
+    """Lease a free domain id, trying ``preferred`` first, then ids from a pid-dependent start."""
+    root = lock_dir()
     span = MAX_ID - MIN_ID + 1
     start = (os.getpid() * 7) % span
     order = [preferred] if preferred is not None else []
