@@ -252,6 +252,25 @@ def test_ros_env_sets_rmw_and_discovery_whatever_the_shell_says(
     assert ros_env(7, 'SUBNET')['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
 
 
+def test_the_dds_environment_that_shapes_a_run_is_recorded(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """metrics.json's discovery record names the Fast DDS profile file (and the like) a run was
+    started under; none when unset."""
+    from wave_bringup.orchestrator import DDS_ENV, discovery_record
+
+    cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0}})
+    for key in DDS_ENV:
+        monkeypatch.delenv(key, raising=False)
+    assert 'environment' not in discovery_record(cfg, {})
+    monkeypatch.setenv('FASTDDS_DEFAULT_PROFILES_FILE', '/etc/dds/shm_off.xml')
+    rec = discovery_record(cfg, {'ROS_DISCOVERY_SERVER': '127.0.0.1:11811'})
+    assert rec['environment'] == {
+        'FASTDDS_DEFAULT_PROFILES_FILE': '/etc/dds/shm_off.xml',
+        'ROS_DISCOVERY_SERVER': '127.0.0.1:11811',
+    }
+
+
 def test_outcome_verdicts() -> None:
     """Exit-4 causes: commands out of limits at the simulator, deadline misses over the bound, a
     predictor that faulted (its node's last /diagnostics)."""

@@ -127,6 +127,19 @@ def ros_env(domain_id: int, discovery_range: str = 'LOCALHOST') -> dict[str, str
     return run_environment(domain_id, discovery_range)
 
 
+#: environment variables that change Fast DDS discovery or transport (XML profiles, a discovery
+#: server, the legacy localhost switch): recorded in metrics.json when set
+DDS_ENV = (
+    'FASTDDS_DEFAULT_PROFILES_FILE',
+    'FASTRTPS_DEFAULT_PROFILES_FILE',
+    'RMW_FASTRTPS_USE_QOS_FROM_XML',
+    'ROS_DISCOVERY_SERVER',
+    'ROS_SUPER_CLIENT',
+    'ROS_LOCALHOST_ONLY',
+    'FASTDDS_BUILTIN_TRANSPORTS',
+)
+
+
 def discovery_record(cfg: ExperimentConfig, extra_env: dict[str, str]) -> dict[str, Any]:
     """What the run's discovery is (metrics.json ``discovery``), and what it overrode."""
     user = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
@@ -138,6 +151,12 @@ def discovery_record(cfg: ExperimentConfig, extra_env: dict[str, str]) -> dict[s
     }
     if user and user != out['range']:
         out['environment_range_ignored'] = user
+    for key in (
+        DDS_ENV
+    ):  # what else shapes discovery and transport: the run is not reproducible without it
+        value = extra_env.get(key, os.environ.get(key))
+        if value:
+            out.setdefault('environment', {})[key] = value
     return out
 
 
