@@ -208,3 +208,17 @@ def test_real_persistence_node_scores_like_hold(run_bag: Path) -> None:
     assert real.input_sha256 == hold.input_sha256
     for dof in ('heave', 'roll', 'pitch'):
         assert real.nrmse[dof] == pytest.approx(hold.nrmse[dof], abs=1e-9)
+
+
+def test_a_param_that_is_not_yaml_exits_2_naming_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--param values are parsed as YAML like --set values: invalid YAML (or an overlong integer)
+    exits 2 naming the item, before any bag is read (was a yaml traceback)."""
+    missing = str(tmp_path / 'no_bag')
+    assert replay_predict_main([missing, '--predictors', 'persistence', '--param', 'a:=[']) == 2
+    err = capsys.readouterr().err
+    assert "--param 'a:=[': not valid YAML" in err and '(line 1, column 2)' in err
+    big = 'a:=' + '9' * 5000
+    assert replay_predict_main([missing, '--predictors', 'persistence', '--param', big]) == 2
+    assert '--param' in capsys.readouterr().err

@@ -57,6 +57,7 @@ from wave_bringup.bag.msgdefs import message_class
 from wave_bringup.bag.reader import bag_info, read_messages
 from wave_bringup.bag.records import BagMessage
 from wave_bringup.bag.replay import SETTLE_S
+from wave_bringup.config import parse_yaml, yaml_problem
 from wave_predictor.scoring import (
     DOF_NAMES,
     Column,
@@ -519,7 +520,11 @@ def _parse_params(items: Sequence[str]) -> dict[str, Any]:
         if not sep or not key:
             msg = f'--param {item!r} is not of the form name:=value'
             raise BagError(msg)
-        out[key] = yaml.safe_load(value)
+        try:
+            out[key] = parse_yaml(value)
+        except yaml.YAMLError as exc:
+            msg = f'--param {item!r}: {yaml_problem(exc)}'
+            raise BagError(msg) from None
     return out
 
 
@@ -564,12 +569,17 @@ def replay_predict_main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     names = [n.strip() for n in args.predictors.split(',') if n.strip()]
     try:
+        params = _parse_params(args.param)
+    except BagError as exc:
+        print(f'wavecomp replay-predict: error: {exc}', file=sys.stderr)
+        return 2
+    try:
         results = replay_predict(
             args.bag,
             names,
             args.horizons,
             warmup_fraction=args.warmup_fraction,
-            params=_parse_params(args.param),
+            params=params,
             mode=args.mode,
             timeout_s=args.timeout,
             progress=lambda s: print(s, file=sys.stderr, flush=True),
