@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -105,10 +106,24 @@ def plugin_paths(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
 def wavecomp(
     args: list[str], pythonpath: str, timeout: float = 240.0
 ) -> subprocess.CompletedProcess:
+    """The CLI in its own process group; on a timeout the whole group is killed (the nodes it
+    started too: an orphaned node would answer on a domain a later test leases)."""
     env = dict(os.environ, PYTHONPATH=pythonpath)
-    return subprocess.run(
-        [*WAVECOMP, *args], capture_output=True, text=True, env=env, timeout=timeout, check=False
-    )
+    with subprocess.Popen(
+        [*WAVECOMP, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    ) as proc:
+        try:
+            out, err = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 
 def test_the_listing_shows_the_plugin_its_parameters_and_origin_and_names_a_broken_one(

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -44,6 +46,7 @@ from wave_bringup.orchestrator import node_command, ros_env, write_params_file
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import CLOCK_QOS, DATA_QOS, DIAG_QOS
 from wavecomp_common.domain import lease_domain
+from wavecomp_common.node_main import PARENT_FD_ENV
 from wavecomp_common.pose import pose_to_vector, quat_from_rpy
 from wavecomp_common.spin import spin_for, spin_until
 from wavecomp_common.time_utils import NS, ns_to_stamp
@@ -164,13 +167,21 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
         pfile = Path(tmp) / 'predictor.yaml'
         write_params_file(pfile, replace(spec, use_sim_time=True))
         log = open(keep_log or Path(tmp) / 'predictor.log', 'wb')  # noqa: SIM115 - closed below
+        # as the orchestrator starts a node: the domain lease's descriptor goes with it (the
+        # domain stays leased while the node lives, even if this checker is killed first), and
+        # a lifeline pipe whose EOF stops a built-in node when the checker is gone
+        lifeline = os.pipe()
+        env = ros_env(lease.domain_id)
+        env[PARENT_FD_ENV] = str(lifeline[0])
         proc = subprocess.Popen(
             node_command(spec, pfile),
-            env=ros_env(lease.domain_id),
+            env=env,
             stdout=log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
+            pass_fds=(lifeline[0], lease.fileno()),  # same process group: a kill of ours reaches it
         )
+        os.close(lifeline[0])
         ctx = Context()
         rclpy.init(context=ctx, domain_id=lease.domain_id)
         ex = SingleThreadedExecutor(context=ctx)
@@ -317,15 +328,22 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
             ex.shutdown(timeout_sec=1.0)
             node.destroy_node()
             rclpy.try_shutdown(context=ctx)
-            if proc.poll() is None:
-                proc.send_signal(2)
-                try:
-                    proc.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            _stop_group(proc)
+            os.close(lifeline[1])
             log.close()
     return rows
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    """SIGINT to the predictor process, SIGKILL after 5 s; it is gone when this returns."""
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=5.0)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 def _answer_checks(probe: Probe, stamps: list[int], deadline_s: float) -> list[Check]:
