@@ -231,6 +231,11 @@ def predictor_sections(cfg: ExperimentConfig) -> dict[str, Any]:
     ``cfg.sea``), else from ``cfg.run`` (``sim.scenario``, ``seed``). The oracle gets the sea, the
     ship, the wave platform's limits, the physics rate, the scenario and the seed this way.
     """
+    return {kw: obj for kw, (_prefix, obj) in _predictor_groups(cfg).items()}
+
+
+def _predictor_groups(cfg: ExperimentConfig) -> dict[str, tuple[str, Any]]:
+    """:func:`predictor_sections` with each group's parameter prefix: keyword → (prefix, object)."""
     spec = predictor_spec(cfg.run.predictor) if not predictor_command(cfg.run) else None
     if spec is None or spec.sections is None:
         return {}
@@ -241,7 +246,7 @@ def predictor_sections(cfg: ExperimentConfig) -> dict[str, Any]:
             f.name: getattr(src, f.name) if hasattr(src, f.name) else getattr(cfg.run, f.name)
             for f in dataclasses.fields(cls)
         }
-        out[kw] = cls(**values)
+        out[kw] = (prefix, cls(**values))
     return out
 
 
@@ -257,10 +262,8 @@ def predictor_params(cfg: ExperimentConfig) -> dict[str, Any]:
     if hasattr(section, 'input_delay_s'):
         parts = lead_time_parts(cfg)
         out['input_delay_s'] = parts['sensor_delay_s'] + parts['filter_delay_s']
-    spec = predictor_spec(cfg.run.predictor)
-    sections = spec.sections() if spec.sections else {}
-    for kw, obj in predictor_sections(cfg).items():
-        out.update(flatten(obj, sections[kw][0]))
+    for prefix, obj in _predictor_groups(cfg).values():
+        out.update(flatten(obj, prefix))
     return out
 
 

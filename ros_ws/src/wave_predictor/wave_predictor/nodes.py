@@ -201,9 +201,8 @@ class PredictorNode(Node):
         hrp = self._forecast(self._offsets_s)
         self._cost_us += 0.02 * ((time.perf_counter() - w0) * 1e6 - self._cost_us)
         self._xy_yaw = np.array([v6[0], v6[1], v6[5]])
-        if (
-            hrp is None
-        ):  # the sample was taken, the forecast failed: no forecast (the controller holds)
+        # the sample was taken, the forecast failed: no forecast (the controller holds)
+        if hrp is None:
             self._last_ns = self._good_ns = t_ns
             self._publish_empty(t_ns, quiet=True)
             return

@@ -175,29 +175,33 @@ class NoConfig:
         validate(self)
 
 
+def _refusal(ep: importlib.metadata.EntryPoint) -> str | None:
+    """Why entry point ``ep`` of the group cannot name a predictor, or None if it can."""
+    if ep.name in PREDICTORS:
+        return f'entry point {ep.value!r} is refused: {ep.name!r} is a built-in name'
+    if not ep.name.isidentifier() or keyword.iskeyword(ep.name):
+        return (
+            f'entry point {ep.value!r} is refused: {ep.name!r} is not a Python identifier '
+            '(it names the config section predictor.<name>)'
+        )
+    return None
+
+
 @functools.cache
 def plugin_entry_points() -> dict[str, importlib.metadata.EntryPoint]:
     """Installed predictor plugins by name (nothing imported). A name that is a built-in's, or
     not a Python identifier (it names a config section), is left out: :func:`plugin_problems`."""
     out = {}
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name not in PREDICTORS and ep.name.isidentifier() and not keyword.iskeyword(ep.name):
+        if _refusal(ep) is None:
             out.setdefault(ep.name, ep)
     return out
 
 
 def plugin_problems() -> dict[str, str]:
     """Installed entry points of the group that cannot be predictors, name → why (for listings)."""
-    out = {}
-    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name in PREDICTORS:
-            out[ep.name] = f'entry point {ep.value!r} is refused: {ep.name!r} is a built-in name'
-        elif not ep.name.isidentifier() or keyword.iskeyword(ep.name):
-            out[ep.name] = (
-                f'entry point {ep.value!r} is refused: {ep.name!r} is not a Python identifier '
-                '(it names the config section predictor.<name>)'
-            )
-    return out
+    eps = importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)
+    return {ep.name: why for ep in eps if (why := _refusal(ep)) is not None}
 
 
 def _dist(ep: importlib.metadata.EntryPoint) -> str:
