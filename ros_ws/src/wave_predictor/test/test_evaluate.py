@@ -282,10 +282,13 @@ def test_a_bom_header_is_read_and_a_constant_column_is_refused(
     bom = tmp_path / 'bom.csv'
     bom.write_bytes(b'\xef\xbb\xbf' + plain.read_bytes())
     args = ['--predictor', 'persistence', '--horizons', '1', '--quiet']
-    assert eval_cli.main(['--input', str(plain), *args]) == 0
-    out_plain = capsys.readouterr().out
-    assert eval_cli.main(['--input', str(bom), *args]) == 0
-    assert capsys.readouterr().out.replace('bom.csv', 'plain.csv') == out_plain
+    scores = []
+    for src in (plain, bom):  # the scores, not the printed table (it has a timing column)
+        out = tmp_path / f'{src.stem}.json'
+        assert eval_cli.main(['--input', str(src), *args, '--json', str(out)]) == 0
+        scores.append(json.loads(out.read_text()))
+    assert scores[0] == scores[1] and np.isfinite(scores[0]['persistence']['1'])
+    capsys.readouterr()
     const = tmp_path / 'const.csv'
     const.write_text('t_s,heave\n' + ''.join(f'{a},0.25\n' for a in t))
     assert eval_cli.main(['--input', str(const), *args]) == 2
