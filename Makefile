@@ -49,6 +49,8 @@ colcon-check: venv
 	  | tail -n 3
 	test -f /tmp/wavecomp_colcon/install/wave_bringup/lib/wave_bringup/wavecomp
 	test -f /tmp/wavecomp_colcon/install/wave_sim/share/wave_sim/package.xml
+	test -f /tmp/wavecomp_colcon/install/wave_sim/lib/wave_sim/oracle_node
+	grep -q 'oracle = wave_sim.oracle:ORACLE' /tmp/wavecomp_colcon/install/wave_sim/lib/python3.11/site-packages/wave_sim-*.egg-info/entry_points.txt
 
 bench: venv
 	$(BIN)/wavecomp bench

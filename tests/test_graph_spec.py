@@ -15,7 +15,7 @@ def _specs(predictor: str) -> dict:
     return {s.role: s for s in node_specs(cfg, Path('/tmp/run'), 'run')}
 
 
-@pytest.mark.parametrize('name', [n for n in BUILTIN_PREDICTORS if n != 'fft_kalman'])
+@pytest.mark.parametrize('name', [*(n for n in BUILTIN_PREDICTORS if n != 'fft_kalman'), 'oracle'])
 def test_swapping_the_predictor_changes_nothing_else(name: str) -> None:
     base, other = _specs('fft_kalman'), _specs(name)
     assert base.keys() == other.keys()

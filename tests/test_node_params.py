@@ -67,8 +67,14 @@ NODE_ONLY: dict[str, dict[str, str]] = {
 #: and supplied exactly when cfg.faults.transport_active; the production node has none
 FAULT_PREFIX = 'fault.'
 
+#: the project's own predictors: the built-ins and wave_sim's oracle plugin (its package's file)
+PROJECT_PREDICTORS = {
+    **{name: 'wave_predictor' for name in BUILTIN_PREDICTORS},
+    'oracle': 'wave_sim',
+}
+
 CASES: dict[str, dict[str, Any]] = {
-    **{name: {'run': {'predictor': name}} for name in BUILTIN_PREDICTORS},
+    **{name: {'run': {'predictor': name}} for name in PROJECT_PREDICTORS},
     'step': {'run': {'scenario': 'step', 'step_height_m': 0.3, 'step_time_s': 4.0}},
     'transport_faults': {'faults': {'transport_duration_s': 2.0, 'drop_probability': 0.2}},
 }
@@ -192,9 +198,9 @@ def _installed() -> dict[str, tuple[Path, Any]]:
             StewartControllerNode,
         ),
     }
-    for name in BUILTIN_PREDICTORS:
+    for name, package in PROJECT_PREDICTORS.items():
         files[name] = (
-            SRC / 'wave_predictor' / 'config' / f'{name}.yaml',
+            SRC / package / 'config' / f'{name}.yaml',
             functools.partial(PredictorNode, name),
         )
     return files
@@ -212,7 +218,7 @@ NOT_IN_INSTALLED_FILE: dict[str, str] = {
 }
 
 
-@pytest.mark.parametrize('name', ['hinf_filter', 'stewart_controller', *BUILTIN_PREDICTORS])
+@pytest.mark.parametrize('name', ['hinf_filter', 'stewart_controller', *PROJECT_PREDICTORS])
 def test_installed_params_file_lists_what_its_node_declares(ros_context: Any, name: str) -> None:
     path, cls = _installed()[name]
     data = yaml.safe_load(path.read_text())

@@ -3,12 +3,11 @@
 <package format="3">
   <name>wave_predictor</name>
   <version>0.1.0</version>
-  <description>Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR, oracle), and predictor nodes.</description>
+  <description>Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR), the predictor registry and plugins, and predictor nodes.</description>
   <maintainer email="wavecomp@example.org">wavecomp team</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>wavecomp_common</exec_depend>
-  <exec_depend>wave_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

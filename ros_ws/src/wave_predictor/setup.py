@@ -20,7 +20,7 @@ setup(
     maintainer_email='wavecomp@example.org',
     description=(
         'Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines '
-        '(persistence, AR, oracle), and predictor nodes.'
+        '(persistence, AR), the predictor registry and plugins, and predictor nodes.'
     ),
     license='Apache-2.0',
     entry_points={
@@ -29,7 +29,6 @@ setup(
             'ar_node = wave_predictor.nodes:ar_main',
             'ar_short_node = wave_predictor.nodes:ar_short_main',
             'persistence_node = wave_predictor.nodes:persistence_main',
-            'oracle_node = wave_predictor.nodes:oracle_main',
         ],
     },
 )

@@ -9,6 +9,7 @@
 
   <exec_depend>wavecomp_common</exec_depend>
   <exec_depend>stewart_controller</exec_depend>
+  <exec_depend>wave_predictor</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

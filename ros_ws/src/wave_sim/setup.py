@@ -24,6 +24,11 @@ setup(
     ),
     license='Apache-2.0',
     entry_points={
-        'console_scripts': ['wave_sim_node = wave_sim.wave_sim_node:main'],
+        'console_scripts': [
+            'wave_sim_node = wave_sim.wave_sim_node:main',
+            'oracle_node = wave_sim.oracle:main',
+        ],
+        # the oracle is an ordinary predictor plugin that lives with the simulator (issue 16)
+        'wavecomp.predictors': ['oracle = wave_sim.oracle:ORACLE'],
     },
 )

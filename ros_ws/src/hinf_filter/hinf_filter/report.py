@@ -17,8 +17,10 @@ form, 'lines') prints
 
 and writes ``fig8_deck_heave.png`` (the paper's Fig. 8: raw vs filtered deck heave under
 Beaufort 4 with interference), ``frequency_response.png`` and ``report.json`` to DIR.
-The record comes from ``wave_sim`` (DeckMotionModel + MotionSensor, seeded) when it is
-importable, else from a synthetic stand-in (stated in the output).
+The record is an argument (``make_report(..., record=)``, a :data:`RecordSource`): ``wavecomp
+filter-report`` gives it the simulator's (wave_sim's DeckMotionModel + MotionSensor, seeded, from
+wave_bringup.offline); ``python -m hinf_filter.report`` alone uses :func:`synthetic_record`, a
+seeded stand-in (stated in the output). hinf_filter imports nothing of wave_sim.
 """
 
 from __future__ import annotations
@@ -122,34 +124,13 @@ class Record(NamedTuple):
     source: str
 
 
-def beaufort4_record(duration_s: float, dt_s: float, seed: int = 1) -> Record:
-    """Seeded Beaufort-4 deck motion and its sensor reading (wave_sim, else synthetic)."""
-    t = np.arange(int(round(duration_s / dt_s))) * dt_s
-    try:
-        from wave_sim.sea import SeaConfig  # lazy: optional; hinf_filter imports without wave_sim
-        from wave_sim.sensor import MotionSensor, SensorConfig  # lazy: wave_sim optional (as above)
-        from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim optional (as above)
-
-        # the paper's Fig. 8 case: strong engine/structural interference (5 cm / 0.2 deg per tone)
-        fig8_sensor = SensorConfig(interference_amp_heave_m=0.05, interference_amp_angle_deg=0.2)
-    except ImportError:
-        return _synthetic_record(t, dt_s, seed)
-    model = DeckMotionModel(SeaConfig(), ShipConfig(), seed)
-    true = np.asarray(model.motion(t))
-    sensor = MotionSensor(fig8_sensor, dt_s, seed + 1)
-    meas = np.array([sensor.measure(tk, xk) for tk, xk in zip(t, true)])
-    return Record(
-        t,
-        true,
-        meas,
-        float(model.dominant_frequency_hz),
-        f'wave_sim: DeckMotionModel(SeaConfig() [beaufort_4], ShipConfig() [vessel], '
-        f'seed={seed}) + MotionSensor(fig8_sensor, seed={seed + 1})',
-    )
+#: (duration_s, dt_s, seed) -> a seeded Beaufort-4 record at the filter's sample period
+RecordSource = Callable[[float, float, int], Record]
 
 
-def _synthetic_record(t: np.ndarray, dt_s: float, seed: int) -> Record:
+def synthetic_record(duration_s: float, dt_s: float, seed: int = 1) -> Record:
     """Stand-in: 60 wave-band sinusoids (PM-shaped around 1/5.5 Hz) + 0.9/1.7/3.3 Hz + noise."""
+    t = np.arange(int(round(duration_s / dt_s))) * dt_s
     rng = np.random.default_rng(seed)
     fp = 1.0 / 5.5
     f = np.linspace(0.08, 0.45, 60)
@@ -172,7 +153,7 @@ def _synthetic_record(t: np.ndarray, dt_s: float, seed: int) -> Record:
         true,
         meas,
         fp,
-        'synthetic (wave_sim not importable): 60 PM-shaped wave-band '
+        'synthetic stand-in (no sea model given): 60 PM-shaped wave-band '
         'sinusoids + 0.9/1.7/3.3 Hz interference + white noise',
     )
 
@@ -213,9 +194,17 @@ def _fmt_row(f: float, h: complex, gd: float, hb: complex, gdb: float) -> str:
 
 
 def make_report(
-    cfg: HinfConfig, out: Path, duration_s: float = 600.0, seed: int = 1, quick: bool = False
+    cfg: HinfConfig,
+    out: Path,
+    duration_s: float = 600.0,
+    seed: int = 1,
+    quick: bool = False,
+    record: RecordSource | None = None,
 ) -> dict[str, object]:
-    """Compute, print and write the report (see module docstring); returns the numbers."""
+    """Compute, print and write the report (see module docstring); returns the numbers.
+
+    ``record`` makes the Fig. 8 record (default :func:`synthetic_record`).
+    """
     out.mkdir(parents=True, exist_ok=True)
     dt = cfg.sample_dt_s
     d = design(cfg)
@@ -330,7 +319,7 @@ def make_report(
     )
     res['measured'] = meas
 
-    rec = beaufort4_record(duration_s, dt, seed)
+    rec = (record or synthetic_record)(duration_s, dt, seed)
     cfg_run = dataclasses.replace(cfg, omega0_rad_s=2.0 * math.pi * rec.f0_hz)
     d_run = design(cfg_run)
     bw_run = butterworth_reference(dt, rec.f0_hz)
@@ -440,12 +429,17 @@ def _figures(
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """CLI: ``python -m hinf_filter.report --out DIR [--f0-hz F] [--form lines|weighted|paper]``."""
+def main(
+    argv: list[str] | None = None,
+    record: RecordSource | None = None,
+    prog: str = 'python -m hinf_filter.report',
+) -> int:
+    """CLI: ``python -m hinf_filter.report --out DIR [--f0-hz F] [--form lines|weighted|paper]``.
+
+    ``record`` as in :func:`make_report` (``wavecomp filter-report`` passes the simulator's).
+    """
     form = {f.name: f for f in dataclasses.fields(HinfConfig)}['form']  # one source: HinfConfig
-    ap = argparse.ArgumentParser(
-        prog='python -m hinf_filter.report', description=__doc__.split('\n')[0]
-    )
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split('\n')[0])
     ap.add_argument('--out', type=Path, default=Path('hinf_report'), help='output directory')
     ap.add_argument(
         '--f0-hz', type=float, default=None, help='design f0 (default: the HinfConfig default)'
@@ -463,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     kw: dict[str, object] = {'form': a.form}
     if a.f0_hz is not None:
         kw['omega0_rad_s'] = 2.0 * math.pi * a.f0_hz
-    make_report(HinfConfig(**kw), a.out, a.duration_s, a.seed, a.quick)
+    make_report(HinfConfig(**kw), a.out, a.duration_s, a.seed, a.quick, record)
     return 0
 
 

@@ -1,5 +1,7 @@
 """The verification report runs end to end and its measured numbers meet the acceptance of each
-form: the 'weighted' band-pass its stop band, the default 'lines' form its notches and pass band."""
+form: the 'weighted' band-pass its stop band, the default 'lines' form its notches and pass band.
+Here on the synthetic stand-in record (hinf_filter imports nothing of wave_sim); wave_bringup's
+test_offline runs ``wavecomp filter-report`` on the simulator's record."""
 
 from __future__ import annotations
 
@@ -77,10 +79,9 @@ def test_synthetic_fallback_record_is_seeded_and_filterable() -> None:
 
     from hinf_filter.design import HinfConfig
     from hinf_filter.filter import HinfFilterBank
-    from hinf_filter.report import _synthetic_record, nrmse, run_bank
+    from hinf_filter.report import nrmse, run_bank, synthetic_record
 
-    t = np.arange(3000) * 0.02
-    a, b = _synthetic_record(t, 0.02, 5), _synthetic_record(t, 0.02, 5)
+    a, b = synthetic_record(60.0, 0.02, 5), synthetic_record(60.0, 0.02, 5)
     np.testing.assert_array_equal(a.measured, b.measured)
     assert a.true.shape == a.measured.shape == (3000, 3) and 'synthetic' in a.source
     y = run_bank(HinfFilterBank(HinfConfig()), a)

@@ -312,9 +312,19 @@ def _delegate(module: str, func: str, argv: list[str]) -> int:
 
 DELEGATED = {
     'predict-eval': (
-        'wave_predictor.eval_cli',
-        'main',
-        'score predictors offline on a CSV record or a bag',
+        'wave_bringup.offline',
+        'predict_eval_main',
+        'score predictors offline on a CSV record, a bag or a synthetic sea',
+    ),
+    'predict-bench': (
+        'wave_bringup.offline',
+        'predict_bench_main',
+        'per-sample CPU cost of each predictor at 100 Hz input',
+    ),
+    'filter-report': (
+        'wave_bringup.offline',
+        'filter_report_main',
+        'verification report of the H-infinity filter (design, responses, Fig. 8)',
     ),
     'bag': ('wave_bringup.bag.cli', 'bag_main', 'bag info / bag recover (after a SIGKILL)'),
     'replay': (

@@ -31,7 +31,6 @@ from stewart_controller.geometry import StewartGeometry
 from wave_bringup.landing import LandingLimits
 from wave_predictor.ar import ArConfig, ArShortConfig
 from wave_predictor.fft_kalman import FftKalmanConfig
-from wave_predictor.oracle import OracleConfig
 from wave_predictor.persistence import PersistenceConfig
 from wave_predictor.registry import (
     PluginError,
@@ -57,7 +56,7 @@ from wavecomp_common.config import (
     validate,
 )
 
-BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle')
+BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence')
 #: ``run.predictor`` of a run whose predictor process is ``run.predictor_command`` (any language)
 EXTERNAL_PREDICTOR = 'external'
 #: what ``run.predictor`` may name: the built-ins, the installed predictor plugins, 'external'
@@ -174,7 +173,6 @@ class PredictorSection(PredictorSettings):
     ar: ArConfig = section(ArConfig)
     ar_short: ArShortConfig = section(ArShortConfig)
     persistence: PersistenceConfig = section(PersistenceConfig)
-    oracle: OracleConfig = section(OracleConfig)
 
 
 def _with_plugin_sections(base: type) -> type:

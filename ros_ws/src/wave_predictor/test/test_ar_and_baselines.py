@@ -1,5 +1,5 @@
 """AR (RLS with forgetting, decimated, iterated multi-step), the batch LS reference, persistence,
-the oracle and the registry."""
+and the registry (the oracle's tests are wave_sim's: test_oracle.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ from wave_predictor.ar import (
 )
 from wave_predictor.base import PredictorError
 from wave_predictor.mix import SkillMix
-from wave_predictor.oracle import OraclePredictor
 from wave_predictor.persistence import PersistencePredictor
 from wave_predictor.registry import PREDICTORS, make_predictor
 from wavecomp_common.config import ConfigError
@@ -132,41 +131,9 @@ def test_interface_rejects_bad_samples() -> None:
     assert p.t_last == 1.0 and p.n_updates == 1
 
 
-class _Model:
-    """A deterministic stand-in with the DeckMotionModel.motion API."""
-
-    @staticmethod
-    def motion(t: object) -> np.ndarray:
-        tt = np.asarray(t, dtype=float)
-        return np.stack([np.sin(tt), 0.1 * np.cos(tt), 0.01 * tt], axis=-1)
-
-
-def test_oracle_is_the_model_shifted_by_the_input_delay_plus_the_truth_offset() -> None:
-    o = OraclePredictor(0.02, _Model(), input_delay_s=0.3)
-    o.update(5.0, np.zeros(3))
-    hs = np.array([0.0, 0.5, 1.0])
-    assert np.allclose(o.predict(hs), _Model.motion(5.0 + hs - 0.3))
-    o.observe_truth(5.0, _Model.motion(5.0) + np.array([0.2, 0.0, -0.1]))
-    assert np.allclose(o.predict(hs), _Model.motion(5.0 + hs - 0.3) + np.array([0.2, 0.0, -0.1]))
-    one = OraclePredictor(0.02, _Model(), channels=(1,))
-    one.update(2.0, np.zeros(1))
-    assert np.allclose(one.predict(hs), _Model.motion(2.0 + hs)[:, 1:2])
-    assert 'ORACLE' in one.stats()['label']
-
-
-def test_oracle_equals_wave_sim_deck_model() -> None:
-    ship = pytest.importorskip('wave_sim.ship')
-    from wave_sim.sea import SeaConfig
-
-    model = ship.DeckMotionModel(SeaConfig(), ship.ShipConfig(), 3)
-    o = make_predictor('oracle', 0.02, seed=3, input_delay_s=0.0)
-    o.update(12.34, np.zeros(3))
-    hs = np.linspace(0.0, 5.0, 11)
-    assert np.allclose(o.predict(hs), model.motion(12.34 + hs), atol=1e-12)
-
-
 def test_registry_builds_validates_and_names_errors() -> None:
-    assert set(PREDICTORS) >= {'fft_kalman', 'ar', 'persistence', 'oracle', 'ls_ar_ref'}
+    assert set(PREDICTORS) >= {'fft_kalman', 'ar', 'ar_short', 'persistence', 'ls_ar_ref'}
+    assert 'oracle' not in PREDICTORS  # a plugin of wave_sim's (issue 16)
     p = make_predictor('fft_kalman', 0.02, window_s=30.0, n_harmonics=4)
     assert p.config.window_s == 30.0 and p.name == 'fft_kalman'
     assert make_predictor('ar', 0.01, order_s=10.0).order == 20

@@ -20,6 +20,15 @@ def test_params_file_matches_the_defaults(name: str) -> None:
     assert data == {'wave_predictor': {'ros__parameters': node_parameters(name)}}
 
 
+def test_the_oracle_s_params_file_is_wave_sim_s_and_matches_its_defaults() -> None:
+    """The oracle's file moved with it (wave_sim/config/oracle.yaml); skipped without wave_sim."""
+    pytest.importorskip('wave_sim.oracle')
+    assert not (CONFIG / 'oracle.yaml').exists()
+    path = Path(__file__).resolve().parents[2] / 'wave_sim' / 'config' / 'oracle.yaml'
+    data = yaml.safe_load(path.read_text())
+    assert data == {'wave_predictor': {'ros__parameters': node_parameters('oracle')}}
+
+
 def test_a_node_accepts_its_params_file(ros_context: object) -> None:
     from wave_predictor.nodes import PredictorNode
 

@@ -18,6 +18,7 @@ from wave_predictor.evaluate import (
     league_table,
     load_bag,
     load_csv,
+    load_input,
     results_json,
     retime,
 )
@@ -242,32 +243,42 @@ def test_bag_input_reads_filtered_and_true_poses(tmp_path: Path) -> None:
     assert data['ar']['1'] < data['persistence']['1']
 
 
-def test_synthetic_input_and_oracle(tmp_path: Path) -> None:
-    pytest.importorskip('wave_sim.ship')
+class _Swell:
+    """A deck model for synthetic records: one 10 s swell per channel, phase set by the seed."""
+
+    def __init__(self, seed: int) -> None:
+        self.phase = 0.1 * seed
+
+    def motion(self, t: object) -> np.ndarray:
+        w = 2.0 * np.pi / 10.0 * np.asarray(t, dtype=float)[:, None] + self.phase
+        return np.sin(w) * np.array([0.5, 0.02, 0.01])
+
+
+def test_synthetic_input_is_made_of_the_deck_model_given(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--synthetic streams the model handed in (``deck_model``, as wavecomp predict-eval hands in
+    the simulator's); without one it exits 2 saying where synthetic records come from."""
+    asked: list[tuple[str, int, str]] = []
+
+    def factory(preset: str, seed: int, ship_mode: str) -> _Swell:
+        asked.append((preset, seed, ship_mode))
+        return _Swell(seed)
+
     out = tmp_path / 'syn.json'
-    assert (
-        eval_cli.main(
-            [
-                '--synthetic',
-                'beaufort_4',
-                '--duration-s',
-                '120',
-                '--rate-hz',
-                '10',
-                '--predictor',
-                'oracle,persistence',
-                '--horizons',
-                '0.5,2',
-                '--json',
-                str(out),
-                '--quiet',
-            ]
-        )
-        == 0
-    )
+    args = ['--synthetic', 'beaufort_3', '--duration-s', '200', '--rate-hz', '10', '--seed', '4']
+    args += ['--predictor', 'ar,persistence', '--horizons', '0.5,2', '--json', str(out), '--quiet']
+    assert eval_cli.main(args, deck_model=factory) == 0
+    assert asked == [('beaufort_3', 4, 'vessel')]
     data = json.loads(out.read_text())
-    assert data['oracle']['0.5'] < 1e-9 and data['oracle']['2'] < 1e-9
-    assert data['persistence']['2'] > 0.5
+    # a pure sinusoid is an AR(2) exactly: the RLS AR forecasts it far better than persistence
+    assert data['ar']['2'] < 0.05 < 0.5 < data['persistence']['2']
+    rec = load_input('', synthetic='b', duration_s=20.0, rate_hz=10.0, seed=2, deck_model=factory)
+    np.testing.assert_allclose(rec.y, _Swell(2).motion(np.arange(200) / 10.0), atol=0.0)
+    assert isinstance(rec.model, _Swell)
+    capsys.readouterr()
+    assert eval_cli.main(args) == 2
+    assert 'wavecomp predict-eval' in capsys.readouterr().err
 
 
 def test_a_bom_header_is_read_and_a_constant_column_is_refused(

@@ -29,7 +29,6 @@ import pytest
 
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.fusion import FusedPredictor
-from wave_predictor.oracle import OraclePredictor
 
 DT = 0.02
 H = 1.0  # fused horizon: grid 0, DT, ..., H (51 points)
@@ -264,7 +263,8 @@ class _Sine:
 
 
 def test_the_wrapped_predictor_s_attributes_are_reachable() -> None:
-    oracle = OraclePredictor(DT, _Sine(), input_delay_s=0.1)
+    """On wave_sim's oracle (a plugin; skipped where wave_sim is not installed)."""
+    oracle = pytest.importorskip('wave_sim.oracle').OraclePredictor(DT, _Sine(), input_delay_s=0.1)
     fused = FusedPredictor(oracle, 0.5, H)
     assert fused.name == 'oracle' and fused.input_delay_s == 0.1 and fused.model is oracle.model
     t = 10.0

@@ -322,7 +322,8 @@ def test_diagnostics_report_rejections_health_and_frequencies(
 def test_oracle_node_forecasts_the_model_and_reads_the_truth(
     harness: Callable[..., Harness],
 ) -> None:
-    pytest.importorskip('wave_sim.ship')
+    """The generic node runs wave_sim's oracle plugin (skipped where wave_sim is not installed)."""
+    pytest.importorskip('wave_sim.oracle')
     from wave_sim.sea import SeaConfig
     from wave_sim.ship import DeckMotionModel, ShipConfig
 

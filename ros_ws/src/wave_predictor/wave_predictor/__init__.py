@@ -1,10 +1,10 @@
-"""Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR, oracle),
-forecast fusion, offline scoring, and the predictor nodes.
+"""Adaptive FFT + Kalman deck-motion predictor (Eq. 10-25), baselines (persistence, AR), forecast
+fusion, offline scoring, the predictor registry (built-ins and plugins) and the predictor nodes.
 
 May import: numpy, scipy, wavecomp_common (rclpy only in the node module). Imports nothing of
-wave_bringup; the oracle (and what mirrors it: registry, nodes, evaluate, bench) imports wave_sim's
-sea, ship and wave-platform models, since it reads the simulator's own future (issue 16 moves it
-beside the simulator).
+wave_bringup or wave_sim: the oracle, which reads the simulator's own future, lives in wave_sim
+and registers itself as a plugin (wave_sim.oracle); the offline tools take a synthetic record's
+deck model as an argument (wave_bringup.offline gives them the simulator's).
 
 Importing the package sets ``OPENBLAS_NUM_THREADS=1`` (unless already set) before numpy loads:
 the predictors work on tiny matrices (DARE of 2N+1 ≤ 65 states), where BLAS threads only add
@@ -32,8 +32,6 @@ _API = {
     'ArPredictor': 'wave_predictor.ar',
     'LsArReference': 'wave_predictor.ar',
     'PersistencePredictor': 'wave_predictor.persistence',
-    'OraclePredictor': 'wave_predictor.oracle',
-    'OracleConfig': 'wave_predictor.oracle',
 }
 __all__ = sorted(_API)
 

@@ -1,26 +1,34 @@
-"""Per-sample cost of each predictor at 100 Hz input: ``python -m wave_predictor.bench``.
+"""Per-sample cost of each predictor at 100 Hz input: ``wavecomp predict-bench``.
 
 What the node does per input, 3 channels (heave, roll, pitch) of a seeded Beaufort-4 vessel-mode
 record: ``update()`` + ``predict()`` of the Path's horizons (default 1 s every 20 ms = 51
 poses). Re-identification (fft_kalman's FFT, peak search, hand-over and DARE every
 ``update_period_s``) and the AR's RLS steps fall on some samples only; the mean over the run is
 the amortised cost. The first ``--warmup-s`` (buffers filling) are not timed.
+
+The record is made of a deck model passed in (``deck_model``, as for predict-eval's synthetic
+records): ``wavecomp predict-bench`` passes the simulator's (wave_bringup.offline), which
+wave_predictor does not import.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
 
+from wave_predictor.evaluate import DeckModelFactory
 from wave_predictor.registry import make_predictor, predictor_spec
+from wavecomp_common.config import ConfigError
 
 TARGET_US = {'fft_kalman': 500.0}
 
 
 def bench(
     names: list[str],
+    deck_model: DeckModelFactory,
     rate_hz: float = 100.0,
     duration_s: float = 180.0,
     warmup_s: float = 60.0,
@@ -32,12 +40,10 @@ def bench(
 
     ``best_block_us`` is the lowest mean over six equal blocks of the timed span (each still
     amortises its re-identifications): the figure least disturbed by other load on a shared
-    machine; ``mean_us`` is over the whole span.
+    machine; ``mean_us`` is over the whole span. The record: ``deck_model('beaufort_4', seed,
+    'vessel')`` (:data:`~wave_predictor.evaluate.DeckModelFactory`).
     """
-    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
-    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
-
-    model = DeckMotionModel(SeaConfig(), ShipConfig(), seed)
+    model = deck_model('beaufort_4', int(seed), 'vessel')
     dt = 1.0 / rate_hz
     t = np.arange(int(round((warmup_s + duration_s) * rate_hz))) * dt
     y = np.asarray(model.motion(t), dtype=float)
@@ -71,19 +77,41 @@ def bench(
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(
-        prog='python -m wave_predictor.bench', description=__doc__.split('\n')[0]
-    )
+def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
+    """``wavecomp predict-bench``: 0 when every target is met, 1 when one is missed, 2 on bad use."""
+    p = argparse.ArgumentParser(prog='wavecomp predict-bench', description=__doc__.split('\n')[0])
     p.add_argument('--predictors', default='fft_kalman,ar,persistence,oracle')
     p.add_argument('--rate-hz', type=float, default=100.0)
     p.add_argument('--duration-s', type=float, default=180.0, help='timed span (after the warm-up)')
     p.add_argument('--warmup-s', type=float, default=60.0)
     p.add_argument('--horizon-s', type=float, default=1.0)
     p.add_argument('--path-dt-s', type=float, default=0.02)
+    p.add_argument('--seed', type=int, default=1, help='seed of the Beaufort-4 record (default 1)')
     args = p.parse_args(argv)
+    if deck_model is None:
+        print(
+            "error: the benchmark record needs the simulator's sea and ship model: run it as "
+            '`wavecomp predict-bench` (wave_bringup gives it wave_sim\'s)',
+            file=sys.stderr,
+        )
+        return 2
     names = [n.strip() for n in args.predictors.split(',') if n.strip()]
-    res = bench(names, args.rate_hz, args.duration_s, args.warmup_s, args.horizon_s, args.path_dt_s)
+    try:
+        for name in names:
+            predictor_spec(name)
+    except ConfigError as exc:
+        print(f'error: --predictors: {exc}', file=sys.stderr)
+        return 2
+    res = bench(
+        names,
+        deck_model,
+        args.rate_hz,
+        args.duration_s,
+        args.warmup_s,
+        args.horizon_s,
+        args.path_dt_s,
+        args.seed,
+    )
     n_h = int(round(args.horizon_s / args.path_dt_s)) + 1
     print(
         f'per-sample cost, {args.rate_hz:g} Hz input, 3 channels, update + predict({n_h} horizons), '
@@ -105,7 +133,3 @@ def main(argv: list[str] | None = None) -> int:
             f'{r["max_us"]:10.1f}{r["update_mean_us"]:11.1f}  {flag}'
         )
     return 0 if ok else 1
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())

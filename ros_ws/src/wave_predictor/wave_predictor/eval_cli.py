@@ -8,6 +8,10 @@ Examples::
         --predictor oracle,fft_kalman,ar,persistence --column heave
     python -m wave_predictor.eval_cli --input runs/<id>/ --predictor fft_kalman,ar --column roll
 
+``--synthetic`` records are made of the simulator's sea and ship model, which wave_predictor does
+not import: ``wavecomp predict-eval`` passes it (:func:`main`'s ``deck_model``, from
+wave_bringup.offline); ``python -m wave_predictor.eval_cli`` takes files and bags.
+
 See :mod:`wave_predictor.evaluate` for the protocol (causal streaming, NRMSE = RMSE/std after the
 warm-up, spline truth at t + h) and :mod:`wave_predictor.scoring` for the scores, table and JSON.
 """
@@ -26,6 +30,7 @@ import yaml
 from wave_predictor.base import PredictorError
 from wave_predictor.evaluate import (
     DEFAULT_HORIZONS_S,
+    DeckModelFactory,
     EvalError,
     evaluate,
     join_artefacts,
@@ -90,7 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument(
         '--synthetic',
         metavar='PRESET',
-        help="seeded wave_sim deck-motion record (vessel mode), e.g. 'beaufort_4'",
+        help="seeded deck-motion record of the simulator's sea and ship model (vessel mode), "
+        "e.g. 'beaufort_4' (wavecomp predict-eval only)",
     )
     p.add_argument(
         '--predictor',
@@ -163,8 +169,11 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``wavecomp predict-eval``; returns the process exit code (0 ok, 2 bad input)."""
+def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
+    """Entry point of ``wavecomp predict-eval``; returns the process exit code (0 ok, 2 bad input).
+
+    ``deck_model`` makes ``--synthetic`` records (:func:`wave_predictor.evaluate.synthetic_record`).
+    """
     args = build_parser().parse_args(argv)
     names = [n.strip() for n in args.predictor.split(',') if n.strip()]
     try:
@@ -182,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
             rate_hz=args.rate_hz,
             seed=args.seed,
             noise_rel=args.noise_rel,
+            deck_model=deck_model,
         )
         is_csv = record.source.startswith('csv:')
         if is_csv and (args.retime == 'on' or (args.retime == 'auto' and join_artefacts(record))):

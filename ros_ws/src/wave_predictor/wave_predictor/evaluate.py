@@ -22,7 +22,8 @@ Protocol (the same predictor objects as the nodes, no ROS; the scores, table and
 
 Records: CSV (``t_s`` + named columns, e.g. the buoy's ``t_s,heave_m``), an MCAP rosbag2 of this
 project (input /deck/pose_filtered, truth /deck/pose_true, columns heave/roll/pitch), or a seeded
-synthetic deck-motion record from wave_sim's :class:`DeckMotionModel` (vessel mode).
+synthetic deck-motion record of a deck model passed in (:data:`DeckModelFactory`; ``wavecomp
+predict-eval`` passes the simulator's DeckMotionModel, vessel mode).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +88,7 @@ class Record:
         y: (n, m) input samples (what the predictor sees).
         names: (m,) column names.
         truth_t_s: (n_t,) truth times [s]; truth_y: (n_t, m) truth (== input for CSV records).
-        source: description; model: the DeckMotionModel of a synthetic record (oracle), else None.
+        source: description; model: the deck model of a synthetic record (for the oracle), else None.
     """
 
     t_s: np.ndarray
@@ -228,7 +229,20 @@ def load_bag(
     return Record(t, y, HRP_NAMES, tt, yt, f'bag:{path}')
 
 
+#: (sea preset, seed, ship mode) -> a deck model whose ``motion(t)`` gives (n, 3) [heave_m,
+#: roll_rad, pitch_rad] for an (n,) time array: what a synthetic record is made of (the simulator's
+#: DeckMotionModel when ``wavecomp predict-eval`` passes wave_bringup.offline.deck_model)
+DeckModelFactory = Callable[[str, int, str], Any]
+
+#: why a synthetic record cannot be made without a deck model
+NO_DECK_MODEL = (
+    "--synthetic needs the simulator's sea and ship model: run it as `wavecomp predict-eval "
+    "--synthetic ...` (wave_bringup gives it wave_sim's), or pass deck_model= to load_input"
+)
+
+
 def synthetic_record(
+    deck_model: DeckModelFactory | None,
     preset: str = 'beaufort_4',
     duration_s: float = 1800.0,
     rate_hz: float = 50.0,
@@ -236,17 +250,15 @@ def synthetic_record(
     noise_rel: float = 0.0,
     ship_mode: str = 'vessel',
 ) -> Record:
-    """Seeded deck motion from wave_sim's DeckMotionModel (default vessel, given sea preset).
+    """Seeded deck motion of ``deck_model(preset, seed, ship_mode)`` sampled at ``rate_hz``.
 
     ``noise_rel``: white sensor noise with std = noise_rel × each channel's std (0.1 ≈ SNR 20 dB),
-    seeded with ``seed + 1``; the truth is the noise-free motion.
+    seeded with ``seed + 1``; the truth is the noise-free motion. The record keeps the model
+    (``Record.model``): a predictor that reads it (``PredictorSpec.needs_model``, the oracle) can
+    be scored on it.
     """
-    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
-    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
-
-    ship = (
-        ShipConfig() if ship_mode == 'vessel' else dataclasses.replace(ShipConfig(), mode=ship_mode)
-    )
+    if deck_model is None:
+        raise EvalError(NO_DECK_MODEL)
     if not rate_hz > 0.0:
         raise EvalError(f'rate_hz: {rate_hz:g} Hz is out of range; must be > 0')
     check_time_step(1.0 / rate_hz, f'rate_hz {rate_hz:g} Hz: time step')
@@ -255,10 +267,10 @@ def synthetic_record(
     _check_samples(
         duration_s * rate_hz, f'duration_s x rate_hz ({duration_s:g} s x {rate_hz:g} Hz)'
     )
-    model = DeckMotionModel(SeaConfig(preset=preset), ship, int(seed))
+    model = deck_model(preset, int(seed), ship_mode)
     n = int(round(duration_s * rate_hz))
     t = np.arange(n) / rate_hz
-    truth = np.asarray(model.motion(t), dtype=float)
+    truth = np.asarray(model.motion(t), dtype=float).reshape(n, 3)
     y = truth
     if noise_rel > 0.0:
         rng = np.random.default_rng(seed + 1)
@@ -569,10 +581,12 @@ def load_input(
     rate_hz: float = 50.0,
     seed: int = 1,
     noise_rel: float = 0.0,
+    deck_model: DeckModelFactory | None = None,
 ) -> Record:
-    """A record from a CSV path, a bag (directory or .mcap) or a synthetic preset name."""
+    """A record from a CSV path, a bag (directory or .mcap) or a synthetic preset name (made of
+    ``deck_model``: :func:`synthetic_record`)."""
     if synthetic:
-        return synthetic_record(synthetic, duration_s, rate_hz, seed, noise_rel)
+        return synthetic_record(deck_model, synthetic, duration_s, rate_hz, seed, noise_rel)
     p = Path(spec)
     if not p.exists():
         raise EvalError(f'input {spec} does not exist')

@@ -1,7 +1,8 @@
 """ROS 2 predictor nodes: /deck/pose_filtered (PoseStamped) -> /deck/pose_predicted (nav_msgs/Path).
 
 One class, :class:`PredictorNode`, parametrised by the predictor name; every executable
-(``fft_kalman_node``, ``ar_node``, ``persistence_node``, ``oracle_node``) runs a node named
+(``fft_kalman_node``, ``ar_node``, ``ar_short_node``, ``persistence_node``, wave_sim's
+``oracle_node``, ``python -m wave_predictor --predictor NAME`` for any plugin) runs a node named
 ``wave_predictor`` with the same topics, QoS and common parameters, so the orchestrator swaps
 predictors by executable name and nothing else in the graph changes (DESIGN.md §4).
 
@@ -41,11 +42,10 @@ Parameters: the node's (:class:`PredictorNodeConfig`: ``horizon_s``, ``path_dt_s
 ``sample_dt_s``, ``gap_reset_s``, ``coast_limit_s``, ``fusion_alpha``, ``max_abs_position_m``,
 ``max_abs_angle_rad``, ``diagnostics_period_s``) and the chosen predictor's config
 fields, unprefixed (``window_s``, ``n_harmonics``, ... for fft_kalman; ``order_s``, ``memory_s``,
-... for ar). The oracle adds, under wave_sim's own names, what it mirrors of the simulator:
-``sea.*`` (SeaConfig), ``ship.*`` (ShipConfig), ``wave_platform.*`` (WavePlatformLimits),
-``world.physics_hz``, ``sim.scenario``/``sim.step_height_m``/``sim.step_time_s`` and ``seed``; it
-reads the deck through a replica of the wave platform's limits (:mod:`wave_predictor.oracle`)
-and subscribes /deck/pose_true as well.
+... for ar), plus the parameter groups its spec names (``PredictorSpec.sections``, prefixed):
+wave_sim's oracle adds, under the simulator's own names, what it mirrors of the simulator
+(``sea.*``, ``ship.*``, ``wave_platform.*``, ``world.physics_hz``, ``sim.*``, ``seed``), and a
+spec with ``observes_truth`` makes the node subscribe /deck/pose_true as well.
 """
 
 from __future__ import annotations
@@ -406,33 +406,29 @@ class PredictorNode(Node):
         self._event = ''
 
 
-def _main(name: str, args: list[str] | None) -> int:
+def run_predictor_node(name: str, args: list[str] | None = None) -> int:
+    """Run the node of predictor ``name`` (built-in or plugin) until shutdown: its exit code."""
     return run_node(lambda: PredictorNode(name), args)
 
 
 def fft_kalman_main(args: list[str] | None = None) -> int:
     """Console script ``fft_kalman_node``: the paper's adaptive FFT + Kalman predictor."""
-    return _main('fft_kalman', args)
+    return run_predictor_node('fft_kalman', args)
 
 
 def ar_main(args: list[str] | None = None) -> int:
     """Console script ``ar_node``: recursive least-squares AR(p)."""
-    return _main('ar', args)
+    return run_predictor_node('ar', args)
 
 
 def ar_short_main(args: list[str] | None = None) -> int:
     """Console script ``ar_short_node``: the RLS AR tuned for the control lead time."""
-    return _main('ar_short', args)
+    return run_predictor_node('ar_short', args)
 
 
 def persistence_main(args: list[str] | None = None) -> int:
     """Console script ``persistence_node``: no prediction (the newest sample)."""
-    return _main('persistence', args)
-
-
-def oracle_main(args: list[str] | None = None) -> int:
-    """Console script ``oracle_node``: the simulator's future deck motion (simulation only)."""
-    return _main('oracle', args)
+    return run_predictor_node('persistence', args)
 
 
 if __name__ == '__main__':

@@ -4,8 +4,9 @@ Built-in predictors are in :data:`PREDICTORS`; installed packages add their own 
 point group ``wavecomp.predictors`` (:data:`ENTRY_POINT_GROUP`, docs/predictor_api.md): the entry
 point's name is the predictor's name, its object a subclass of :class:`~wave_predictor.base.Predictor`
 built as ``Cls(sample_dt_s)``, or ``Cls(sample_dt_s, config)`` when the class names a config
-dataclass in ``config_cls`` (fields made with :func:`wavecomp_common.config.param`). Every lookup by
-name goes through :func:`predictor_spec`, so every command that takes a predictor name finds them.
+dataclass in ``config_cls`` (fields made with :func:`wavecomp_common.config.param`), or a ready
+:class:`PredictorSpec` when it needs more (wave_sim's oracle registers itself this way). Every lookup
+by name goes through :func:`predictor_spec`, so every command that takes a predictor name finds them.
 """
 
 from __future__ import annotations
@@ -23,13 +24,6 @@ from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
 from wave_predictor.fusion import FusedPredictor
 from wave_predictor.mix import SkillMix
-from wave_predictor.oracle import (
-    OracleConfig,
-    OraclePredictor,
-    build_deck_model,
-    build_platform_replica,
-    build_step_target,
-)
 from wave_predictor.persistence import PersistenceConfig, PersistencePredictor
 from wavecomp_common.config import ConfigError, flatten, from_mapping, param, validate
 from wavecomp_common.pose_bounds import PoseBounds
@@ -98,44 +92,6 @@ class PredictorNodeConfig(PredictorSettings):
     )
 
 
-@dataclasses.dataclass(frozen=True)
-class OracleSeed:
-    """The oracle's ``seed`` parameter: the seed of wave_sim's DeckMotionModel."""
-
-    seed: int = param(1, 0, 2**31 - 1, '', 'seed of the wave field (wave_sim sim.seed)')
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
-@dataclasses.dataclass(frozen=True)
-class OracleWorld:
-    """The oracle's ``world.physics_hz``: wave_sim's physics rate, the step of its wave-platform reference."""
-
-    physics_hz: float = param(
-        250.0, 240.0, 2000.0, 'Hz', "wave_sim's world.physics_hz (its wave-platform step)"
-    )
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
-@dataclasses.dataclass(frozen=True)
-class OracleScenario:
-    """The oracle's ``sim.scenario``, ``sim.step_height_m``, ``sim.step_time_s``: wave_sim's deck target."""
-
-    scenario: str = param(
-        'sea', choices=('sea', 'step'), doc="wave_sim's sim.scenario: the sea or the heave step"
-    )
-    step_height_m: float = param(
-        0.5, -1.5, 1.5, 'm', "wave_sim's sim.step_height_m (step scenario)"
-    )
-    step_time_s: float = param(5.0, 0.0, 3600.0, 's', "wave_sim's sim.step_time_s (step scenario)")
-
-    def __post_init__(self) -> None:
-        validate(self)
-
-
 class PredictorSpec(NamedTuple):
     """A registered predictor: config class, factory ``(sample_dt_s, config, **extra)``, summary."""
 
@@ -157,6 +113,8 @@ class PredictorSpec(NamedTuple):
     needs_model: bool = False
     #: offline evaluation: fitted on the warm-up part of the record (``training=``)
     needs_training: bool = False
+    #: keyword arguments the factory takes besides the config's fields (``make_predictor``)
+    extra_kwargs: tuple[str, ...] = ()
 
 
 #: entry-point group of predictor plugins (``[project.entry-points."wavecomp.predictors"]``)
@@ -210,33 +168,50 @@ def _dist(ep: importlib.metadata.EntryPoint) -> str:
     return f'{dist.name} {dist.version}' if dist is not None else 'unknown distribution'
 
 
+def _check_config_cls(where: str, cfg_cls: Any) -> None:
+    """A plugin's config class must be a dataclass whose defaults are valid."""
+    if not (inspect.isclass(cfg_cls) and dataclasses.is_dataclass(cfg_cls)):
+        msg = f'{where}: config_cls must be a dataclass (fields made with param()), got {cfg_cls!r}'
+        raise PluginError(msg)
+    try:
+        cfg_cls()
+    except Exception as exc:  # noqa: BLE001 - its defaults must be valid
+        msg = f'{where}: config_cls() with its defaults fails: {type(exc).__name__}: {exc}'
+        raise PluginError(msg) from exc
+
+
 @functools.cache
 def load_plugin(name: str) -> PredictorSpec:
     """Import plugin ``name`` and check it; :class:`PluginError` naming the entry point if it
-    does not import or is not a Predictor subclass with a valid ``config_cls``."""
+    does not import or is neither a Predictor subclass (with a valid ``config_cls``) nor a ready
+    :class:`PredictorSpec` (for a predictor whose factory takes more than ``(dt, config)``, whose
+    node mirrors other parameter groups or observes the truth: wave_sim's oracle)."""
     ep = plugin_entry_points().get(name)
     if ep is None:
         msg = f'no predictor plugin {name!r} is installed (entry point group {ENTRY_POINT_GROUP})'
         raise PluginError(msg)
     where = f'predictor plugin {name!r} (entry point {ep.value!r} of {_dist(ep)})'
+    origin = f'plugin: {_dist(ep)} ({ep.value})'
     try:
         obj = ep.load()
     except Exception as exc:  # noqa: BLE001 - any import failure of foreign code is reported
         msg = f'{where} does not import: {type(exc).__name__}: {exc}'
         raise PluginError(msg) from exc
+    if isinstance(obj, PredictorSpec):
+        _check_config_cls(where, obj.config_cls)
+        if not callable(obj.factory) or (obj.sections is not None and not callable(obj.sections)):
+            msg = f'{where}: a PredictorSpec needs a callable factory (and sections, if given)'
+            raise PluginError(msg)
+        return obj._replace(origin=origin)
     if not (inspect.isclass(obj) and issubclass(obj, Predictor)) or inspect.isabstract(obj):
-        msg = f'{where} is {obj!r}, not a concrete subclass of wave_predictor.base.Predictor'
+        msg = (
+            f'{where} is {obj!r}, not a concrete subclass of wave_predictor.base.Predictor '
+            '(nor a wave_predictor.registry.PredictorSpec)'
+        )
         raise PluginError(msg)
     cfg_cls = getattr(obj, 'config_cls', None)
-    if cfg_cls is not None and not (inspect.isclass(cfg_cls) and dataclasses.is_dataclass(cfg_cls)):
-        msg = f'{where}: config_cls must be a dataclass (fields made with param()), got {cfg_cls!r}'
-        raise PluginError(msg)
     if cfg_cls is not None:
-        try:
-            cfg_cls()
-        except Exception as exc:  # noqa: BLE001 - its defaults must be valid
-            msg = f'{where}: config_cls() with its defaults fails: {type(exc).__name__}: {exc}'
-            raise PluginError(msg) from exc
+        _check_config_cls(where, cfg_cls)
 
     def factory(dt: float, cfg: Any) -> Predictor:
         p = obj(dt) if cfg_cls is None else obj(dt, cfg)
@@ -250,7 +225,7 @@ def load_plugin(name: str) -> PredictorSpec:
         factory,
         summary[0] if summary else '(no docstring)',
         True,
-        f'plugin: {_dist(ep)} ({ep.value})',
+        origin,
     )
 
 
@@ -269,67 +244,6 @@ def predictor_names(node_only: bool = True) -> tuple[str, ...]:
     """Built-in (with a node, unless ``node_only`` is False) and installed plugin names."""
     builtin = [k for k, v in PREDICTORS.items() if v.node or not node_only]
     return (*builtin, *sorted(plugin_entry_points()))
-
-
-def _oracle_sections() -> dict[str, tuple[str, type]]:
-    """What the oracle's node mirrors of the simulator, under the simulator's parameter names."""
-    from wave_sim.sea import SeaConfig  # lazy: wave_sim for the oracle only
-    from wave_sim.ship import ShipConfig  # lazy: wave_sim for the oracle only
-    from wave_sim.wave_platform import WavePlatformLimits  # lazy: wave_sim for the oracle only
-
-    return {
-        'sea': ('sea.', SeaConfig),
-        'ship': ('ship.', ShipConfig),
-        'platform': ('wave_platform.', WavePlatformLimits),
-        'world': ('world.', OracleWorld),
-        'scenario': ('sim.', OracleScenario),
-        'seed': ('', OracleSeed),
-    }
-
-
-def _oracle(
-    dt: float,
-    cfg: OracleConfig,
-    model: Any = None,
-    sea: Any = None,
-    ship: Any = None,
-    seed: int | OracleSeed = 1,
-    channels: tuple[int, ...] = (0, 1, 2),
-    platform: Any = None,
-    physics_hz: float | None = None,
-    scenario: OracleScenario | None = None,
-    world: OracleWorld | None = None,
-) -> Predictor:
-    """The oracle of ``model`` (else wave_sim's deck target for sea/ship/seed or the step ``scenario``).
-
-    ``platform`` (WavePlatformLimits) reads the deck through a replica of wave_sim's wave platform
-    at ``physics_hz`` (default OracleWorld's), as the simulator applies it; without it the oracle
-    forecasts the target itself (offline records made of the model alone).
-    """
-    if isinstance(seed, OracleSeed):  # as its node's parameter groups give them
-        seed = seed.seed
-    if world is not None:
-        physics_hz = world.physics_hz
-    step = scenario is not None and scenario.scenario == 'step'
-    if model is None:
-        model = (
-            build_step_target(scenario.step_height_m, scenario.step_time_s)
-            if step and scenario
-            else build_deck_model(sea, ship, seed)
-        )
-    elif step:
-        raise ConfigError(
-            "oracle: scenario 'step' builds its own deck target; do not pass model= as well"
-        )
-    replica = None
-    if platform is not None:
-        hz = OracleWorld().physics_hz if physics_hz is None else float(physics_hz)
-        replica = build_platform_replica(model, platform, hz)
-    elif physics_hz is not None:
-        raise ConfigError(
-            'oracle: physics_hz without platform= (the wave platform limits) has no effect'
-        )
-    return OraclePredictor(dt, model, cfg, channels=channels, platform=replica)
 
 
 def _ar_short(dt: float, cfg: ArShortConfig) -> Predictor:
@@ -379,39 +293,14 @@ PREDICTORS: dict[str, PredictorSpec] = {
         'no prediction: the newest sample',
         True,
     ),
-    'oracle': PredictorSpec(
-        OracleConfig,
-        _oracle,
-        'ORACLE, simulation only: the seeded deck model read ahead (upper bound)',
-        True,
-        sections=_oracle_sections,
-        observes_truth=True,
-        label='ORACLE (simulation only)',
-        needs_model=True,
-    ),
     'ls_ar_ref': PredictorSpec(
         LsArConfig,
         _ls_ar,
         'reference: batch least-squares AR(30 s) fitted on a training record, frozen',
         False,
         needs_training=True,
+        extra_kwargs=('training',),
     ),
-}
-
-#: extra keyword arguments a factory takes besides config fields
-_EXTRA = {
-    'oracle': (
-        'model',
-        'sea',
-        'ship',
-        'seed',
-        'channels',
-        'platform',
-        'physics_hz',
-        'scenario',
-        'world',
-    ),
-    'ls_ar_ref': ('training',),
 }
 
 
@@ -419,21 +308,19 @@ def make_predictor(name: str, sample_dt_s: float, config: Any = None, **cfg: Any
     """Build a registered predictor.
 
     Args:
-        name: 'fft_kalman', 'ar', 'ar_short', 'persistence', 'oracle', 'ls_ar_ref' or an
-            installed plugin's name (:func:`predictor_spec`).
+        name: 'fft_kalman', 'ar', 'ar_short', 'persistence', 'ls_ar_ref' or an installed
+            plugin's name, e.g. wave_sim's 'oracle' (:func:`predictor_spec`).
         sample_dt_s: nominal input period [s].
         config: a ready config dataclass of the predictor (else defaults).
-        **cfg: config field overrides (e.g. ``window_s=120``), plus for 'oracle'
-            ``model=DeckMotionModel`` (or ``sea=, ship=, seed=`` to build one, or
-            ``scenario=OracleScenario`` for the step), ``channels``, and ``platform=WavePlatformLimits``
-            with ``physics_hz`` to read the deck through the simulator's wave platform;
-            for 'ls_ar_ref' ``training=(n, m) array``.
+        **cfg: config field overrides (e.g. ``window_s=120``), plus the keywords its spec names
+            in ``extra_kwargs``: for 'ls_ar_ref' ``training=(n, m) array``; for the oracle
+            ``model=``, ``channels=``, ``platform=``, ... (wave_sim.oracle.make_oracle).
 
     Raises:
         ConfigError: unknown name, unknown field or out-of-range value.
     """
     spec = predictor_spec(name)
-    extra = {k: cfg.pop(k) for k in list(cfg) if k in _EXTRA.get(name, ())}
+    extra = {k: cfg.pop(k) for k in list(cfg) if k in spec.extra_kwargs}
     if config is None:
         config = from_mapping(spec.config_cls, cfg, name)
     else:
@@ -466,9 +353,9 @@ def node_parameters(name: str) -> dict[str, Any]:
     """Flat default ROS parameters of a predictor node (``{'horizon_s': 1.0, 'window_s': 60.0, ...}``).
 
     Node config + the predictor's config (unprefixed) + its spec's extra parameter groups under
-    their prefixes (the oracle: what it mirrors of wave_sim under wave_sim's own names: ``sea.*``,
-    ``ship.*``, ``wave_platform.*``, ``world.physics_hz``, ``sim.scenario`` / ``sim.step_height_m``
-    / ``sim.step_time_s`` and ``seed``). Pure (no rclpy): for params files and the orchestrator.
+    their prefixes (wave_sim's oracle: what it mirrors of the simulator under the simulator's own
+    names, ``sea.*``, ``ship.*``, ``wave_platform.*``, ...). Pure (no rclpy): for params files and
+    the orchestrator.
     """
     spec = predictor_spec(name)
     if not spec.node:

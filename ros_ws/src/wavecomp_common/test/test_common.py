@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from wavecomp_common.config import (
     from_mapping,
     param,
     section,
+    subset,
     to_mapping,
     validate,
 )
@@ -76,6 +78,21 @@ class _Outer:
 
     def __post_init__(self) -> None:
         validate(self)
+
+
+def test_subset_keeps_the_declarations_and_validates() -> None:
+    view = subset(_Outer, ('mode', 'n'), 'View', 'a view', __name__)
+    assert [f.name for f in dataclasses.fields(view)] == ['mode', 'n']
+    src = {f.name: f for f in dataclasses.fields(_Outer)}
+    for f in dataclasses.fields(view):
+        assert f.default == src[f.name].default and f.metadata == src[f.name].metadata
+    assert flatten(view(n=5)) == {'mode': 'a', 'n': 5}
+    with pytest.raises(ConfigError, match=r'n: 0 is out of range; allowed \[1, 10\]'):
+        view(n=0)
+    tuple_view = subset(_Inner, ('names',), 'Names', 'names only', __name__)
+    assert tuple_view().names == ('a',)  # a default factory is kept
+    with pytest.raises(ConfigError, match='no field'):
+        subset(_Outer, ('gain',), 'Bad', '', __name__)
 
 
 def test_from_mapping_validates_and_names_keys() -> None:

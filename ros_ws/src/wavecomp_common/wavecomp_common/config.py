@@ -232,6 +232,34 @@ def flatten_fields(obj: Any, cls: type, prefix: str = '') -> dict[str, Any]:
     }
 
 
+def subset(cls: type, names: tuple[str, ...], name: str, doc: str, module: str) -> type:
+    """A frozen dataclass ``name`` holding the fields ``names`` of config class ``cls`` as they are
+    declared there (type, default, range, unit, doc), validated on construction: a consumer that
+    mirrors some of another component's parameters declares none of them again (the oracle's
+    view of the simulator's seed, scenario and physics rate)."""
+    hints = _hints(cls)
+    by_name = {f.name: f for f in dataclasses.fields(cls)}
+    missing = [n for n in names if n not in by_name]
+    if missing:
+        msg = f'{cls.__name__} has no field(s) {", ".join(missing)}'
+        raise ConfigError(msg)
+    fields = []
+    for n in names:
+        f = by_name[n]
+        kw: dict[str, Any] = {'metadata': f.metadata}
+        if f.default_factory is not dataclasses.MISSING:
+            kw['default_factory'] = f.default_factory
+        else:
+            kw['default'] = f.default
+        fields.append((n, hints[n], dataclasses.field(**kw)))
+    return dataclasses.make_dataclass(
+        name,
+        fields,
+        frozen=True,
+        namespace={'__doc__': doc, '__module__': module, '__post_init__': validate},
+    )
+
+
 def annotated_yaml(obj: Any, header: str = '') -> str:
     """YAML of a nested config with a comment per key: its doc, unit and allowed range."""
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]

@@ -1,4 +1,5 @@
-"""The oracle reads the deck through the wave platform's limits exactly as wave_sim applies them.
+"""The oracle (wave_sim.oracle, a predictor plugin of the simulator's): the model read ahead, and
+the deck read through the wave platform's limits exactly as wave_sim applies them.
 
 The reference here is wave_sim's own WavePlatformReference, run the simulator's way (reset to the
 deck target at t = 0, one ``step`` per physics step through the targets of each control tick), so
@@ -9,18 +10,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 import pytest
 
-pytest.importorskip('wave_sim.wave_platform')
-
-from wave_predictor.oracle import PlatformReplica  # noqa: E402
-from wave_predictor.registry import OracleScenario, OracleWorld, make_predictor  # noqa: E402
-from wave_sim.sea import SeaConfig  # noqa: E402
-from wave_sim.ship import DeckMotionModel, ShipConfig  # noqa: E402
-from wave_sim.wave_platform import HeaveStep, WavePlatformLimits, WavePlatformReference  # noqa: E402
-from wavecomp_common.config import ConfigError  # noqa: E402
+from wave_predictor.registry import make_predictor, predictor_spec
+from wave_sim.oracle import (
+    ORACLE,
+    OraclePredictor,
+    OracleScenario,
+    OracleWorld,
+    PlatformReplica,
+)
+from wave_sim.sea import SeaConfig
+from wave_sim.ship import DeckMotionModel, ShipConfig
+from wave_sim.wave_platform import HeaveStep, WavePlatformLimits, WavePlatformReference
+from wavecomp_common.config import ConfigError
 
 NS = 1_000_000_000
 CONTROL_HZ, PHYSICS_HZ = 50.0, 250.0
@@ -188,16 +194,70 @@ def test_oracle_options_are_checked() -> None:
         OracleWorld(physics_hz=100.0)
 
 
-def test_the_oracle_s_simulator_parameters_mirror_wave_sim_s() -> None:
-    node = pytest.importorskip('wave_sim.wave_sim_node')
+def test_the_oracle_s_simulator_parameters_are_wave_sim_s_own_declarations() -> None:
+    """OracleWorld / OracleScenario / OracleSeed are subsets of the simulator's config classes:
+    same type, default, range, unit and doc (one declaration), validated on construction."""
+    from wave_sim.oracle import OracleSeed
+    from wave_sim.run_config import SimRunConfig
     from wave_sim.world import WorldConfig
 
     def meta(cls: type, name: str) -> tuple:
         f = {f.name: f for f in dataclasses.fields(cls)}[name]
-        m = f.metadata
-        return f.default, m['lo'], m['hi'], m['unit'], m['choices']
+        return typing.get_type_hints(cls)[name], f.default, dict(f.metadata)
 
-    assert meta(OracleWorld, 'physics_hz') == meta(WorldConfig, 'physics_hz')
-    for name in ('scenario', 'step_height_m', 'step_time_s'):
-        assert meta(OracleScenario, name) == meta(node.SimConfig, name), name
+    pairs = [(OracleWorld, WorldConfig, 'physics_hz'), (OracleSeed, SimRunConfig, 'seed')]
+    pairs += [
+        (OracleScenario, SimRunConfig, n) for n in ('scenario', 'step_height_m', 'step_time_s')
+    ]
+    for mirror, source, name in pairs:
+        assert meta(mirror, name) == meta(source, name), (mirror, name)
+    assert [f.name for f in dataclasses.fields(OracleScenario)] == [
+        'scenario',
+        'step_height_m',
+        'step_time_s',
+    ]
     assert math.isclose(1.0 / OracleWorld().physics_hz, H)
+    with pytest.raises(ConfigError, match='scenario'):
+        OracleScenario(scenario='storm')
+    with pytest.raises(ConfigError, match='seed'):
+        OracleSeed(seed=-1)
+
+
+class _Model:
+    """A deterministic stand-in with the DeckMotionModel.motion API."""
+
+    @staticmethod
+    def motion(t: object) -> np.ndarray:
+        tt = np.asarray(t, dtype=float)
+        return np.stack([np.sin(tt), 0.1 * np.cos(tt), 0.01 * tt], axis=-1)
+
+
+def test_oracle_is_the_model_shifted_by_the_input_delay_plus_the_truth_offset() -> None:
+    o = OraclePredictor(0.02, _Model(), input_delay_s=0.3)
+    o.update(5.0, np.zeros(3))
+    hs = np.array([0.0, 0.5, 1.0])
+    assert np.allclose(o.predict(hs), _Model.motion(5.0 + hs - 0.3))
+    o.observe_truth(5.0, _Model.motion(5.0) + np.array([0.2, 0.0, -0.1]))
+    assert np.allclose(o.predict(hs), _Model.motion(5.0 + hs - 0.3) + np.array([0.2, 0.0, -0.1]))
+    one = OraclePredictor(0.02, _Model(), channels=(1,))
+    one.update(2.0, np.zeros(1))
+    assert np.allclose(one.predict(hs), _Model.motion(2.0 + hs)[:, 1:2])
+    assert 'ORACLE' in one.stats()['label']
+
+
+def test_oracle_equals_wave_sim_deck_model() -> None:
+    model = DeckMotionModel(SeaConfig(), ShipConfig(), 3)
+    o = make_predictor('oracle', 0.02, seed=3, input_delay_s=0.0)
+    o.update(12.34, np.zeros(3))
+    hs = np.linspace(0.0, 5.0, 11)
+    assert np.allclose(o.predict(hs), model.motion(12.34 + hs), atol=1e-12)
+
+
+def test_the_oracle_is_registered_by_its_entry_point() -> None:
+    """The registry finds the oracle through wave_sim's entry point, with its ready spec."""
+    spec = predictor_spec('oracle')
+    assert spec.origin.startswith('plugin: wave_sim') and 'wave_sim.oracle:ORACLE' in spec.origin
+    assert spec._replace(origin=ORACLE.origin) == ORACLE
+    assert spec.observes_truth and spec.needs_model and spec.label.startswith('ORACLE')
+    o = make_predictor('oracle', 0.02, seed=3, channels=(1,))
+    assert isinstance(o, OraclePredictor) and o.channels == (1,)

@@ -1,5 +1,11 @@
 """The oracle: the simulator's own future deck motion. SIMULATION ONLY — the upper bound.
 
+It lives with the simulator (issue 16): an ordinary predictor registered by the entry point
+``oracle = wave_sim.oracle:ORACLE`` of the group ``wavecomp.predictors``, whose spec
+(:data:`ORACLE`) names what its node mirrors of the simulator. The chain's packages (hinf_filter,
+wave_predictor, stewart_controller) import nothing from wave_sim; the console script
+``oracle_node`` is this module's :func:`main`.
+
 The oracle knows the seeded wave field and ship model (:class:`wave_sim.ship.DeckMotionModel`,
 a deterministic pure function of time for a seed), so it can read the deck motion at any future
 time. It is the best any predictor could do and exists only to bound the others; it cannot be
@@ -51,7 +57,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from wave_predictor.base import Predictor, PredictorError
-from wavecomp_common.config import param, validate
+from wave_predictor.registry import PredictorSpec
+from wave_sim.run_config import SimRunConfig
+from wave_sim.sea import SeaConfig
+from wave_sim.ship import DeckMotionModel, ShipConfig
+from wave_sim.wave_platform import HeaveStep, WavePlatformLimits, WavePlatformReference
+from wave_sim.world import WorldConfig
+from wavecomp_common.config import ConfigError, param, subset, validate
 
 
 class MotionModel(Protocol):
@@ -261,9 +273,6 @@ class OraclePredictor(Predictor):
 
 def build_deck_model(sea: Any = None, ship: Any = None, seed: int = 1) -> MotionModel:
     """wave_sim's DeckMotionModel for a sea/ship config and seed (defaults: Beaufort 4, vessel)."""
-    from wave_sim.sea import SeaConfig  # lazy: the chain packages must import without wave_sim
-    from wave_sim.ship import DeckMotionModel, ShipConfig  # lazy: wave_sim (as above)
-
     return DeckMotionModel(
         sea if sea is not None else SeaConfig(),
         ship if ship is not None else ShipConfig(),
@@ -273,8 +282,6 @@ def build_deck_model(sea: Any = None, ship: Any = None, seed: int = 1) -> Motion
 
 def build_step_target(height_m: float, time_s: float) -> MotionModel:
     """wave_sim's step-scenario deck target (HeaveStep): heave ``height_m`` from ``time_s`` on."""
-    from wave_sim.wave_platform import HeaveStep  # lazy: wave_sim (as above)
-
     return HeaveStep(height_m, time_s)
 
 
@@ -282,11 +289,6 @@ def build_platform_replica(
     target: MotionModel, limits: Any = None, physics_hz: float = 250.0
 ) -> PlatformReplica:
     """A replica of wave_sim's wave platform (WavePlatformLimits ``limits``, default Table 1) at ``physics_hz``."""
-    from wave_sim.wave_platform import (  # lazy: wave_sim (as above)
-        WavePlatformLimits,
-        WavePlatformReference,
-    )
-
     if not (physics_hz > 0.0 and math.isfinite(physics_hz)):
         msg = f'oracle: physics_hz must be a finite number > 0, got {physics_hz!r}'
         raise PredictorError(msg)
@@ -294,3 +296,119 @@ def build_platform_replica(
         limits if limits is not None else WavePlatformLimits(), 1.0 / physics_hz
     )
     return PlatformReplica(target, ref)
+
+
+#: The oracle's ``seed`` parameter: the seed of wave_sim's DeckMotionModel (SimRunConfig.seed)
+OracleSeed = subset(
+    SimRunConfig, ('seed',), 'OracleSeed', "The oracle's seed: the simulator's sim.seed.", __name__
+)
+#: The oracle's ``world.physics_hz``: the simulator's physics rate, the step of its wave-platform
+#: reference (WorldConfig.physics_hz)
+OracleWorld = subset(
+    WorldConfig,
+    ('physics_hz',),
+    'OracleWorld',
+    "The oracle's world.physics_hz: the simulator's physics rate (its wave-platform step).",
+    __name__,
+)
+#: The oracle's ``sim.scenario``, ``sim.step_height_m``, ``sim.step_time_s``: the simulator's
+#: deck target (SimRunConfig's fields)
+OracleScenario = subset(
+    SimRunConfig,
+    ('scenario', 'step_height_m', 'step_time_s'),
+    'OracleScenario',
+    "The oracle's sim.scenario / sim.step_*: the simulator's deck target (the sea or the step).",
+    __name__,
+)
+
+
+def oracle_sections() -> dict[str, tuple[str, type]]:
+    """What the oracle's node mirrors of the simulator, under the simulator's parameter names:
+    factory keyword → (ROS parameter prefix, config class)."""
+    return {
+        'sea': ('sea.', SeaConfig),
+        'ship': ('ship.', ShipConfig),
+        'platform': ('wave_platform.', WavePlatformLimits),
+        'world': ('world.', OracleWorld),
+        'scenario': ('sim.', OracleScenario),
+        'seed': ('', OracleSeed),
+    }
+
+
+def make_oracle(
+    dt: float,
+    cfg: OracleConfig,
+    model: Any = None,
+    sea: Any = None,
+    ship: Any = None,
+    seed: Any = 1,
+    channels: tuple[int, ...] = (0, 1, 2),
+    platform: Any = None,
+    physics_hz: float | None = None,
+    scenario: Any = None,
+    world: Any = None,
+) -> OraclePredictor:
+    """The oracle of ``model`` (else wave_sim's deck target for sea/ship/seed or the step ``scenario``).
+
+    ``platform`` (WavePlatformLimits) reads the deck through a replica of wave_sim's wave platform
+    at ``physics_hz`` (default OracleWorld's), as the simulator applies it; without it the oracle
+    forecasts the target itself (offline records made of the model alone). The node passes its
+    parameter groups (:func:`oracle_sections`) as ``sea``, ``ship``, ``platform``, ``world``,
+    ``scenario`` and ``seed``.
+    """
+    if isinstance(seed, OracleSeed):  # as its node's parameter groups give them
+        seed = seed.seed
+    if world is not None:
+        physics_hz = world.physics_hz
+    step = scenario is not None and scenario.scenario == 'step'
+    if model is None:
+        model = (
+            build_step_target(scenario.step_height_m, scenario.step_time_s)
+            if step and scenario
+            else build_deck_model(sea, ship, seed)
+        )
+    elif step:
+        raise ConfigError(
+            "oracle: scenario 'step' builds its own deck target; do not pass model= as well"
+        )
+    replica = None
+    if platform is not None:
+        hz = OracleWorld().physics_hz if physics_hz is None else float(physics_hz)
+        replica = build_platform_replica(model, platform, hz)
+    elif physics_hz is not None:
+        raise ConfigError(
+            'oracle: physics_hz without platform= (the wave platform limits) has no effect'
+        )
+    return OraclePredictor(dt, model, cfg, channels=channels, platform=replica)
+
+
+#: The oracle's registration (entry point ``oracle`` of ``wavecomp.predictors``): a ready spec,
+#: as a predictor that needs more than ``Cls(dt, config)`` gives one (docs/predictor_api.md).
+ORACLE = PredictorSpec(
+    OracleConfig,
+    make_oracle,
+    'ORACLE, simulation only: the seeded deck model read ahead (upper bound)',
+    True,
+    sections=oracle_sections,
+    observes_truth=True,
+    label='ORACLE (simulation only)',
+    needs_model=True,
+    extra_kwargs=(
+        'model',
+        'sea',
+        'ship',
+        'seed',
+        'channels',
+        'platform',
+        'physics_hz',
+        'scenario',
+        'world',
+    ),
+)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``oracle_node``: the simulator's future deck motion (simulation only)."""
+    from wave_predictor.nodes import run_predictor_node  # lazy: rclpy for the node only
+
+    return run_predictor_node('oracle', args)

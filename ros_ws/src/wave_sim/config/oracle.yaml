@@ -1,4 +1,4 @@
-# Default parameters of oracle_node (node name wave_predictor): PredictorNodeConfig + OracleConfig
+# Default parameters of wave_sim's oracle_node (node name wave_predictor): PredictorNodeConfig + OracleConfig
 # (unprefixed); sea.*/ship.*/wave_platform.*/world.physics_hz/sim.*/seed must match wave_sim. Generated from the dataclasses (test_config_files checks they agree); see docs/predictors.md.
 wave_predictor:
   ros__parameters:
