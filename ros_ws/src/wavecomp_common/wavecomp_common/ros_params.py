@@ -59,6 +59,8 @@ def _declare(node: Node, cls: type, prefix: str) -> dict[str, Any]:
                 continue
         p = node.declare_parameter(name, default, _descriptor(name, hints[f.name], f.metadata))
         v = p.value
+        if v is None and isinstance(default, list):  # a params file's `[]` arrives untyped, unset
+            v = []
         values[f.name] = list(v) if isinstance(v, (list, tuple)) or hasattr(v, 'tolist') else v
     return values
 
