@@ -102,3 +102,20 @@ def test_each_package_imports_only_what_it_may(package: str) -> None:
                 continue
             bad.append(f'{name} -> {target}')
     assert bad == []
+
+
+def test_every_import_inside_a_function_says_why_it_is_lazy() -> None:
+    """A deliberate lazy import carries ``# lazy: <reason>`` on its statement (issue 17: imports
+    inside functions hid real dependencies); the others belong at module level."""
+    unexplained = []
+    for name, path in MODULES.items():
+        lines = path.read_text().splitlines()
+        for fn in ast.walk(ast.parse('\n'.join(lines), str(path))):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, (ast.Import, ast.ImportFrom)):
+                    text = '\n'.join(lines[node.lineno - 1 : node.end_lineno])
+                    if '# lazy:' not in text:
+                        unexplained.append(f'{name}:{node.lineno}')
+    assert unexplained == []

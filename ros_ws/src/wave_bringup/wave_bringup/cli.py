@@ -438,7 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument('--brief', action='store_true', help='names and summaries only')
     lp.set_defaults(func=cmd_predictors)
 
-    from wave_bringup.bench import add_arguments as bench_arguments  # lazy, like the config
+    from wave_bringup.bench import (
+        add_arguments as bench_arguments,
+    )  # lazy: CLI startup (as the config)
 
     b = sub.add_parser('bench', help='real-time factor of the graph (multi-process and in-process)')
     bench_arguments(b).set_defaults(func=cmd_bench)
