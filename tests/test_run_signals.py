@@ -206,6 +206,25 @@ def test_sigkill_during_start_up_leaves_no_orphan(tmp_path: Path) -> None:
         assert 'Traceback' not in log.read_text(errors='replace'), log.name
 
 
+def test_sigkill_of_the_orchestrator_stops_an_external_predictor_too(tmp_path: Path) -> None:
+    """An external predictor node (any language: here the example rclpy node, which knows nothing
+    of the lifeline) is stopped by its guard (wavecomp_common.guard) when `wavecomp run` is killed;
+    nothing of the run is left and the domain is free."""
+    run_dir = tmp_path / 'ext_kill'
+    example = Path(__file__).resolve().parents[1] / 'examples' / 'external_predictor'
+    cmd = f'{sys.executable} {example / "trend_predictor_node.py"}'
+    proc = start_run(tmp_path, 'ext_kill', '--predictor-command', cmd)
+    wait_running(proc, run_dir)
+    external = [pid for pid, c in run_processes(run_dir).items() if 'trend_predictor_node' in c]
+    guards = [pid for pid, c in run_processes(run_dir).items() if 'wavecomp_common.guard' in c]
+    assert len(external) == 1 and len(guards) == 1, run_processes(run_dir)
+    os.killpg(proc.pid, signal.SIGKILL)  # the orchestrator's group: the guard has its own session
+    proc.communicate(timeout=30)
+    left = wait_gone(run_dir, GONE_WITHIN_S)
+    assert not left, left
+    assert domain_free(run_dir)
+
+
 def test_a_stopped_predictor_is_detected_and_named(tmp_path: Path) -> None:
     """SIGSTOP of the predictor: the run ends with exit 1 naming it, nothing left running."""
     run_dir = tmp_path / 'stopped'

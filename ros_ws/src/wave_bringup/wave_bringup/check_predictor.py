@@ -46,6 +46,7 @@ from wave_bringup.orchestrator import node_command, ros_env, write_params_file
 from wavecomp_common.config import ConfigError
 from wavecomp_common.contract import CLOCK_QOS, DATA_QOS, DIAG_QOS
 from wavecomp_common.domain import lease_domain
+from wavecomp_common.guard import start_guard
 from wavecomp_common.node_main import PARENT_FD_ENV
 from wavecomp_common.pose import pose_to_vector, quat_from_rpy
 from wavecomp_common.spin import spin_for, spin_until
@@ -181,6 +182,8 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
             stdin=subprocess.DEVNULL,
             pass_fds=(lifeline[0], lease.fileno()),  # same process group: a kill of ours reaches it
         )
+        # an external command cannot watch the lifeline itself: a guard stops it if we are killed
+        guard = start_guard(proc.pid, lifeline[0], str(pfile), env) if spec.command else None
         os.close(lifeline[0])
         ctx = Context()
         rclpy.init(context=ctx, domain_id=lease.domain_id)
@@ -330,6 +333,8 @@ def check_contract(spec: Any, deadline_s: float, warmup: int, keep_log: Path | N
             rclpy.try_shutdown(context=ctx)
             _stop_group(proc)
             os.close(lifeline[1])
+            if guard is not None:
+                guard.wait(timeout=10.0)
             log.close()
     return rows
 

@@ -52,6 +52,7 @@ from wave_bringup.graph import (
     node_specs,
 )
 from wavecomp_common.domain import DomainLease, lease_domain
+from wavecomp_common.guard import start_guard
 from wavecomp_common.node_main import PARENT_FD_ENV
 from wavecomp_common.ros_env import RMW, run_environment
 
@@ -319,6 +320,8 @@ class Orchestrator:
         self.progress = progress
         self.extra_env = extra_env or {}
         self.procs: dict[str, NodeProcess] = {}
+        #: lifeline guards of the external nodes (wavecomp_common.guard), by role
+        self.guards: dict[str, subprocess.Popen[bytes]] = {}
         self.result: dict[str, Any] = {}
         self.fault: str | None = None
         self._t_follow = time.monotonic()
@@ -374,6 +377,8 @@ class Orchestrator:
             # until the last process of the run exits)
             pass_fds=(self._lifeline[0], self.domain.fileno()),
         )
+        if spec.command:  # an external node cannot watch the lifeline itself: a guard does
+            self.guards[spec.role] = start_guard(proc.pid, self._lifeline[0], str(params_file), env)
         np_ = NodeProcess(spec, proc, log_path, log_file)
         self.procs[spec.role] = np_
         return np_
@@ -673,6 +678,7 @@ class Orchestrator:
             p.returncode = p.proc.poll()
             p.log_file.close()
         self._close_lifeline()
+        self._reap_guards()
         rec = self.procs.get('recorder')
         if (
             rec is not None
@@ -716,8 +722,19 @@ class Orchestrator:
                     pass
             self._lifeline = None
 
+    def _reap_guards(self) -> None:
+        """Wait for the guards: each exits once its node has (or stops it, the lifeline closed)."""
+        for guard in self.guards.values():
+            try:
+                guard.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                guard.kill()
+                guard.wait()
+        self.guards.clear()
+
     def close(self) -> None:
         self._close_lifeline()
+        self._reap_guards()
         self.domain.close()
 
 
