@@ -1,13 +1,15 @@
-"""``wavecomp bag info|recover``, ``wavecomp replay`` argv handling, and the benchmark helpers."""
+"""``wavecomp bag info|recover|diff``, ``wavecomp replay`` argv handling, and the benchmark helpers."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 from wave_bringup.bag.bench import bench_writer, format_bench
 from wave_bringup.bag.cli import bag_main
+from wave_bringup.bag.diff import diff_bags
 from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.replay import parse_remaps, replay_main
 from wave_bringup.bag.samples import CONTRACT_TOPICS, cdr, contract_samples
@@ -53,6 +55,42 @@ def test_bag_recover_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     assert bag_main(['info', str(tmp_path / 'nothing')]) == 2
     with pytest.raises(SystemExit):
         bag_main(['explode', str(bag)])
+
+
+def _bag_like(directory: Path, base: Path, change: Callable[[int, str, bytes], bytes]) -> Path:
+    """small_bag(ticks=6)'s messages at other log times, each through ``change(i, topic, data)``."""
+    with BagWriter(directory) as w:
+        for topic, type_name in CONTRACT_TOPICS.items():
+            w.add_topic(topic, type_name)
+        for i, s in enumerate(contract_samples(6)):
+            w.write(s.topic, change(i, s.topic, cdr(s)), 7_000_000_000 + i * 3_000_000)
+    return directory
+
+
+def _flip_last(data: bytes) -> bytes:
+    return data[:-1] + bytes([data[-1] ^ 0xFF])
+
+
+def test_bag_diff_compares_the_data_topics_byte_for_byte(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The same messages at other log times, and one /diagnostics message changed: identical
+    (timestamps and /diagnostics are not compared). The 4th /deck/pose_filtered message changed
+    by one byte: exit 1, that topic differs from index 3 on and every other is identical."""
+    a = small_bag(tmp_path / 'a', ticks=6)
+    n_topics = len(CONTRACT_TOPICS)
+    b = _bag_like(tmp_path / 'b', a, lambda i, t, d: _flip_last(d) if t == '/diagnostics' else d)
+    assert bag_main(['diff', str(a), str(b)]) == 0
+    out = capsys.readouterr().out
+    assert 'IDENTICAL' in out and '/diagnostics' not in out
+    k = list(CONTRACT_TOPICS).index('/deck/pose_filtered') + 3 * n_topics  # its 4th message
+    c = _bag_like(tmp_path / 'c', a, lambda i, t, d: _flip_last(d) if i == k else d)
+    rows = {r.topic: r for r in diff_bags(a, c)}
+    assert rows['/deck/pose_filtered'] == ('/deck/pose_filtered', 6, 6, 5, 3)
+    assert all(r.first_difference is None for t, r in rows.items() if t != '/deck/pose_filtered')
+    assert bag_main(['diff', str(a), str(c)]) == 1
+    assert 'DIFFERENT' in capsys.readouterr().out
+    assert bag_main(['diff', str(a), str(tmp_path / 'missing')]) == 2
 
 
 def test_replay_cli(tmp_path: Path, ros_domain_id: int, capsys: pytest.CaptureFixture[str]) -> None:

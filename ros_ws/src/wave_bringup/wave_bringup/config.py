@@ -55,6 +55,7 @@ from wavecomp_common.config import (
     to_mapping,
     validate,
 )
+from wavecomp_common.spin import EXECUTORS
 
 BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence')
 #: ``run.predictor`` of a run whose predictor process is ``run.predictor_command`` (any language)
@@ -138,6 +139,12 @@ class RunConfig(SimRunConfig):
         True,
         doc='end the run (exit 1) when a contract topic has a publisher other than the node '
         'started in that role (a rogue or stray process on the run\'s domain)',
+    )
+    executor: str = param(
+        'single',
+        choices=EXECUTORS,
+        doc="rclpy executor of every node process: 'single' (SingleThreadedExecutor) or 'events' "
+        '(rclpy.experimental.EventsExecutor: less CPU per callback; the same bag data)',
     )
 
     def __post_init__(self) -> None:

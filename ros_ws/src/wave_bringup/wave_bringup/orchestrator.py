@@ -55,6 +55,7 @@ from wavecomp_common.domain import DomainLease, lease_domain
 from wavecomp_common.guard import start_guard
 from wavecomp_common.node_main import PARENT_FD_ENV
 from wavecomp_common.ros_env import RMW, run_environment
+from wavecomp_common.spin import EXECUTOR_ENV
 
 #: wall period of the usage.csv samples (CPU, RSS per node) [s]
 USAGE_PERIOD_S = 10.0
@@ -362,6 +363,7 @@ class Orchestrator:
         params_file = self.run_dir / 'params' / f'{spec.role}.yaml'
         cmd = [*self.launch_prefix.get(spec.role, []), *node_command(spec, params_file)]
         env = ros_env(self.domain.domain_id, self.cfg.run.discovery_range)
+        env[EXECUTOR_ENV] = self.cfg.run.executor
         env.update(self.extra_env)
         if self._lifeline is None:
             self._lifeline = os.pipe()  # both ends close-on-exec; only the read end is passed on

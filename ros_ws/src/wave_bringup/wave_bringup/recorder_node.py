@@ -15,7 +15,10 @@ Timestamps:
   the sim epoch, rather than at wall time, which would put them after the whole run. Per topic
   ``log_time`` never decreases (a message is never logged before the previous one of its topic).
 * ``publish_time`` = the DDS source timestamp of the message (``message_info``; wall clock), as
-  rosbag2 Jazzy's ``send_timestamp``; the receive time if the middleware gives none.
+  rosbag2 Jazzy's ``send_timestamp``; the receive time if the middleware gives none. Under the
+  EventsExecutor (``run.executor: events``), whose callbacks cannot take a MessageInfo in this
+  rclpy, it is the wall-clock receive time, and the record's sequence is the recorder's own
+  per-topic count of the messages it received (1, 2, ...) instead of the publisher's.
 
 Parameters: ``output_dir``, ``bag_name`` (file stem, default the directory name),
 ``discovery_period_s``, ``topics`` (empty: all), ``exclude_topics``, ``include_hidden``,
@@ -51,6 +54,7 @@ import json
 import os
 import signal
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -73,6 +77,7 @@ from wavecomp_common.config import ConfigError, param, validate
 from wavecomp_common.diagnostics import DiagnosticsPublisher
 from wavecomp_common.node_main import run_node
 from wavecomp_common.ros_params import declare_config
+from wavecomp_common.spin import executor_kind
 
 #: exit code of a recorder whose bag could not be written (sysexits EX_IOERR), e.g. a full disk
 EXIT_WRITE_FAILED = 74
@@ -174,6 +179,9 @@ class RecorderNode(Node):
         self._subs: dict[str, Any] = {}
         self._types: dict[str, str] = {}
         self._last_log: dict[str, int] = {}
+        self._received: dict[str, int] = {}  # per topic, when the executor gives no MessageInfo
+        #: callbacks take a MessageInfo (not under the EventsExecutor: wavecomp_common.spin)
+        self._with_info = executor_kind() != 'events'
         self._skipped: dict[str, str] = {}
         self._matched: frozenset[str] = frozenset()
         self.write_errors = 0
@@ -260,9 +268,11 @@ class RecorderNode(Node):
         qos = adapt_request(profiles, depth=self.cfg.max_cache)
         self._types[topic] = type_name
         self._last_log[topic] = 0
-        self._subs[topic] = self.create_subscription(
-            cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True
-        )
+        if self._with_info:
+            cb = lambda data, info, t=topic: self._on_message(t, data, info)  # noqa: E731
+        else:  # the EventsExecutor cannot pass a MessageInfo (wavecomp_common.spin)
+            cb = lambda data, t=topic: self._on_message(t, data, None)  # noqa: E731
+        self._subs[topic] = self.create_subscription(cls, topic, cb, qos, raw=True)
         self.get_logger().info(
             f'subscribed {topic} [{type_name}] {qos.reliability.name.lower()}/'
             f'{qos.durability.name.lower()} depth {qos.depth} ({len(infos)} publisher(s))'
@@ -270,7 +280,7 @@ class RecorderNode(Node):
 
     # -- recording -----------------------------------------------------------------------------
 
-    def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
+    def _on_message(self, topic: str, data: bytes, info: dict[str, Any] | None) -> None:
         if self._closed or self.write_failure is not None:
             return
         if topic == '/diagnostics' and self._is_own_status(data):
@@ -278,8 +288,12 @@ class RecorderNode(Node):
         now = self.get_clock().now().nanoseconds
         log_time = max(now, self._last_log[topic])
         self._last_log[topic] = log_time
-        publish_time = int(info.get('source_timestamp') or 0) or log_time
-        seq = int(info.get('publication_sequence_number') or 0)
+        if info is not None:
+            publish_time = int(info.get('source_timestamp') or 0) or log_time
+            seq = int(info.get('publication_sequence_number') or 0)
+        else:
+            publish_time = time.time_ns()
+            seq = self._received[topic] = self._received.get(topic, 0) + 1
         try:
             self.writer.write(topic, data, log_time, publish_time, seq)
         except BagError as exc:

@@ -1,4 +1,5 @@
-"""``wavecomp bag info BAG`` and ``wavecomp bag recover BAG`` (entry: :func:`bag_main`)."""
+"""``wavecomp bag info BAG``, ``wavecomp bag recover BAG`` and ``wavecomp bag diff A B``
+(entry: :func:`bag_main`)."""
 
 from __future__ import annotations
 
@@ -6,12 +7,15 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from .diff import diff_bags, format_diff, identical
 from .errors import BagError
 from .reader import bag_info, format_info, recover_bag
 
 
 def bag_main(argv: Sequence[str] | None = None) -> int:
     """``wavecomp bag info BAG`` / ``wavecomp bag recover BAG [-o DIR] [--no-keep] [--force]``.
+
+    ``wavecomp bag diff A B``: 0 when the data topics are byte-identical, 1 when they differ.
 
     Returns the exit code: 0 ok; 2 refused, with one line on stderr naming the bag: no bag there,
     a damaged storage file (``info`` checks the file, not only metadata.yaml), a bag a recorder
@@ -40,8 +44,22 @@ def bag_main(argv: Sequence[str] | None = None) -> int:
         help='delete the damaged file instead of keeping it as <file>.truncated',
     )
     p_rec.add_argument('--force', action='store_true', help='rewrite even a complete bag')
+    p_diff = sub.add_parser(
+        'diff',
+        help='compare two bags\' data topics byte for byte (exit 0 identical, 1 different)',
+        description='Compare the data-topic messages (/clock, /wave/*, /deck/*, /stewart/*, '
+        '/platform/*) of two bags byte for byte, in log-time order: the determinism check '
+        '(same seed, same bag). /diagnostics, /rosout, /parameter_events and the timestamps '
+        'are not compared.',
+    )
+    p_diff.add_argument('a', help='first bag: run directory, bag directory or .mcap file')
+    p_diff.add_argument('b', help='second bag')
     args = parser.parse_args(argv)
     try:
+        if args.command == 'diff':
+            rows = diff_bags(args.a, args.b)
+            print(format_diff(rows, args.a, args.b))
+            return 0 if identical(rows) else 1
         if args.command == 'info':
             print(format_info(bag_info(args.bag, full_check=args.verify)))
             return 0
