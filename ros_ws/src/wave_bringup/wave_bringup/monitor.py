@@ -8,14 +8,13 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from wave_bringup.graph import missing_links
 from wavecomp_common.contract import DIAG_QOS
-from wavecomp_common.spin import spin_for
+from wavecomp_common.spin import make_executor, spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
 
 #: sim seconds per wall second no simulator of this project reaches (physics alone runs at
@@ -35,11 +34,11 @@ def _parse(value: str) -> Any:
 class GraphMonitor:
     """A node in the run's domain (own Context) that checks and follows the graph."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, executor: str = 'single') -> None:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(f'wavecomp_orchestrator_{domain_id}', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = make_executor(executor, self.context)  # the run's (run.executor)
         self.executor.add_node(self.node)
         self.sim_time_s = 0.0
         self.clock_time_s = 0.0

@@ -396,7 +396,7 @@ class Orchestrator:
         # the orchestrator's own node discovers like the run's nodes, whatever the shell says
         os.environ['RMW_IMPLEMENTATION'] = RMW
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = self.discovery['range']
-        monitor = GraphMonitor(self.domain.domain_id)
+        monitor = GraphMonitor(self.domain.domain_id, self.cfg.run.executor)
         self._specs = specs
         try:
             for spec in specs:
