@@ -27,7 +27,7 @@ run:  # How the run is executed and scored: the simulator's run settings (wave_s
   max_miss_fraction: 0.05  # deadline misses per tick above which a finished run is failed (exit 4); fault experiments that expect misses raise it (allowed [0.0, 1.0])
   discovery_range: LOCALHOST  # ROS_AUTOMATIC_DISCOVERY_RANGE of every process of the run, set explicitly (the shell's value is ignored and said); wider than LOCALHOST exposes the run to the network (allowed one of 'LOCALHOST', 'SUBNET', 'OFF', 'SYSTEM_DEFAULT')
   check_publishers: true  # end the run (exit 1) when a contract topic has a publisher other than the node started in that role (a rogue or stray process on the run's domain) (allowed true or false)
-  executor: single  # rclpy executor of every node process: 'single' (SingleThreadedExecutor) or 'events' (rclpy.experimental.EventsExecutor: less CPU per callback; the same bag data) (allowed one of 'single', 'events')
+  executor: events  # rclpy executor of every node process: 'events' (rclpy.experimental.EventsExecutor: about half the CPU per tick, the same bag data) or 'single' (SingleThreadedExecutor) (allowed one of 'single', 'events')
 sea:  # Sea state and how the wave field is synthesised (or read from a record).
   preset: beaufort_4  # named sea state (Beaufort/WMO) or custom (allowed one of 'beaufort_0', 'beaufort_1', 'beaufort_2', 'beaufort_3', 'beaufort_4', 'beaufort_5', 'beaufort_6', 'beaufort_7', 'beaufort_8', 'wmo_0', 'wmo_1', 'wmo_2', 'wmo_3', 'wmo_4', 'wmo_5', 'wmo_6', 'custom')
   spectrum: ittc_single  # wave spectrum (ittc_single is the paper Eq. 26) (allowed one of 'ittc_single', 'ittc_two', 'pierson_moskowitz', 'jonswap')

@@ -141,10 +141,10 @@ class RunConfig(SimRunConfig):
         'started in that role (a rogue or stray process on the run\'s domain)',
     )
     executor: str = param(
-        'single',
+        'events',
         choices=EXECUTORS,
-        doc="rclpy executor of every node process: 'single' (SingleThreadedExecutor) or 'events' "
-        '(rclpy.experimental.EventsExecutor: less CPU per callback; the same bag data)',
+        doc="rclpy executor of every node process: 'events' (rclpy.experimental.EventsExecutor: "
+        "about half the CPU per tick, the same bag data) or 'single' (SingleThreadedExecutor)",
     )
 
     def __post_init__(self) -> None:
