@@ -73,3 +73,28 @@ def test_an_unknown_executor_is_refused_naming_it(capsys: pytest.CaptureFixture[
     )
     assert main(args) == 2
     assert 'threads' in capsys.readouterr().err
+
+
+@pytest.mark.multiprocess
+@pytest.mark.parametrize(
+    'extra', [['--executor', 'events'], ['--executor', 'single', '--recorder']]
+)
+def test_the_ring_benchmark_runs_its_lockstep_and_reports(
+    tmp_path: object, extra: list[str]
+) -> None:
+    """The stack-floor ring (wave_bringup.bench_ring) completes its lockstep ticks on either
+    executor and writes its figures (their values are timings: only their presence is checked)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = Path(str(tmp_path)) / 'ring.json'
+    cmd = [sys.executable, '-m', 'wave_bringup.bench_ring', '--ticks', '30', '--json', str(out)]
+    r = subprocess.run([*cmd, *extra], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'Traceback' not in r.stderr
+    fig = json.loads(out.read_text())
+    assert fig['ticks'] == 30 and fig['processes'] == (5 if '--recorder' in extra else 4)
+    assert fig['ticks_per_s'] > 0 and fig['cpu_ms_per_tick'] > 0
+    assert fig['executor'] == extra[1] and r.stdout.startswith(f'ring [{extra[1]}, /clock')
