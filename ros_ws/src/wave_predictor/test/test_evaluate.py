@@ -154,6 +154,43 @@ def test_steps_protocol_and_retime_of_join_artefacts(tmp_path: Path) -> None:
         evaluate(rr, 'ar', [0.0])
 
 
+def test_steps_protocol_scores_long_horizons_on_coarsely_rounded_stamps(tmp_path: Path) -> None:
+    """Stamps rounded to 0.1 ms at a true 20.005 Hz drift from k·median(dt) by k times the
+    rounding (0.75 ms at 3 s): every horizon is still scored (was nan from 2 s on), and the one
+    missing sample of a record still keeps its targets out (they would be a step late)."""
+    n, f = 4000, 20.005
+    t = np.round(np.arange(n) / f, 4)
+    y = np.sin(2 * np.pi * 0.1 * t) + 0.2 * np.sin(2 * np.pi * 0.23 * t + 1.0)
+    path = tmp_path / 'rounded.csv'
+    np.savetxt(
+        path, np.column_stack([t, y]), delimiter=',', header='t_s,heave_m', comments='', fmt='%.4f'
+    )
+    rec = load_csv(path)
+    res = evaluate(rec, 'persistence', [0.5, 3.0, 5.0], protocol='steps')
+    n_sc = n - n // 2
+    for h in (0.5, 3.0, 5.0):
+        k = int(round(h * f))
+        assert res.n_scored[h] == n_sc - k and np.isfinite(res.nrmse[h])
+    gap = load_csv(_write_csv(tmp_path / 'gap.csv', n=1500, irregular=True))  # sample 700 missing
+    g = evaluate(gap, 'persistence', [1.0], protocol='steps')  # k = 2 steps of 0.5 s
+    assert g.n_scored[1.0] == (1500 - 750) - 2  # the scored part lies after the gap: all regular
+    early = evaluate(gap, 'persistence', [1.0], protocol='steps', warmup_fraction=0.4)
+    assert early.n_scored[1.0] == (1500 - 600) - 2 - 2  # the 2 origins whose target spans it
+
+
+def test_a_horizon_that_cannot_be_scored_is_said_and_exits_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    csv = _write_csv(tmp_path / 'rec.csv', n=200)  # 100 s; scored part 50 s
+    args = ['--input', str(csv), '--predictor', 'persistence', '--horizons', '1,60', '--quiet']
+    assert eval_cli.main(args) == 1
+    captured = capsys.readouterr()
+    assert 'not scored (nan): horizon(s) 60 s for persistence' in captured.err
+    assert (
+        eval_cli.main(['--input', str(csv), '--predictor', 'persistence', '--horizons', '1,2']) == 0
+    )
+
+
 def test_results_json_and_league_table_shapes(tmp_path: Path) -> None:
     rec = load_csv(_write_csv(tmp_path / 'rec.csv', n=500))
     res = [evaluate(rec, n, [0.25, 2.0]) for n in ('persistence', 'ar')]

@@ -89,6 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='wavecomp predict-eval',
         description='Causal offline evaluation of deck-motion predictors: NRMSE per horizon after a warm-up.',
+        epilog='Exit status: 0 every horizon scored; 1 a horizon could not be scored for some '
+        'predictor (its column is nan; stderr says which and why); 2 bad input.',
     )
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument('--input', help='CSV (t_s + columns) or MCAP rosbag2 (directory or .mcap)')
@@ -170,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
-    """Entry point of ``wavecomp predict-eval``; returns the process exit code (0 ok, 2 bad input).
+    """Entry point of ``wavecomp predict-eval``; returns the process exit code: 0 ok, 1 a horizon
+    could not be scored for some predictor (said on stderr; its column is nan), 2 bad input.
 
     ``deck_model`` makes ``--synthetic`` records (:func:`wave_predictor.evaluate.synthetic_record`).
     """
@@ -235,6 +238,23 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
         f'{1.0 / record.sample_dt_s:.4g} Hz | scored after warm-up {args.warmup_fraction:g} | '
         f'protocol {args.protocol} | NRMSE = RMSE/std'
     )
+    # a horizon no forecast could be scored at is said, never left as a silent nan (issue 18)
+    unscored = [(r.predictor, h) for r in results for h in r.horizons_s if not r.n_scored.get(h, 0)]
+    if unscored:
+        hs = sorted({h for _p, h in unscored})
+        span = float(record.t_s[-1] - record.t_s[int(args.warmup_fraction * record.t_s.size)])
+        print(
+            f'predict-eval: not scored (nan): horizon(s) {", ".join(f"{h:g}" for h in hs)} s for '
+            f'{", ".join(sorted({p for p, _h in unscored}))}: no target in the scored part '
+            f'({span:.6g} s after the warm-up; protocol {args.protocol}: '
+            + (
+                'each target is sample i + round(h/dt), which must lie whole steps on'
+                if args.protocol == 'steps'
+                else 'a target inside a truth gap or past the end is skipped'
+            )
+            + ')',
+            file=sys.stderr,
+        )
     print(league_table(results, title))
     if args.json:
         write_json(args.json, results_json(results))
@@ -246,7 +266,7 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
             else Path(where.split('/retimed')[0].split('/resampled')[0]).name
         )
         plot_results(results, args.plot, title=f'{label} {record.names[col]}')
-    return 0
+    return 1 if unscored else 0
 
 
 if __name__ == '__main__':

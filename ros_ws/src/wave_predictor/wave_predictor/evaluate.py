@@ -63,6 +63,10 @@ COST_COLUMN = Column('us/smp', 'cost_us', 9, '.1f')
 
 # Input limits, checked before anything is allocated. The predictors size their windows in
 # samples (window_s / dt): a 1e-12 s step asked ar for a 684 TiB ring buffer.
+#: protocol 'steps': sample i + k is the target of horizon k·dt when it lies within this many
+#: steps of t_i + k·dt (a missing sample in between moves it by a whole one)
+STEPS_TOLERANCE = 0.5
+
 #: allowed nominal (median) time step of a record [s]: 1 kHz to one sample per 10 min
 DT_RANGE_S = (1e-3, 600.0)
 #: at most this many samples in a generated (synthetic or resampled) record
@@ -491,7 +495,12 @@ def evaluate(
         for j, k in enumerate(steps):
             ok = idx + k < n
             jj = idx[ok] + k
-            regular = np.abs((t[jj] - t[idx[ok]]) - k * dt) < 0.01 * dt
+            # sample i + k is the target when it lies k steps on within half a step: stamps
+            # rounded to a coarse resolution drift from k·median(dt) by up to k times the
+            # rounding (0.1 ms stamps of a 20.005 Hz record: 0.75 ms at 3 s, over the old
+            # 1 %-of-dt bound at every horizon from 2 s on: a silent NaN), while a missing
+            # sample in between moves the target by a whole step
+            regular = np.abs((t[jj] - t[idx[ok]]) - k * dt) < STEPS_TOLERANCE * dt
             col_truth = np.full(idx.size, np.nan)
             col_truth[np.flatnonzero(ok)[regular]] = y[jj[regular]]
             truth[:, j] = col_truth
