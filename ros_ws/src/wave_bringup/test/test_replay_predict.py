@@ -8,6 +8,7 @@ NRMSE at horizon h is ~2|sin(wh/2)|), ``seer`` reads the recorded truth ahead (N
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -23,6 +24,7 @@ from wave_bringup.bag.errors import BagError
 from wave_bringup.bag.writer import BagWriter
 from wave_bringup.replay_predict import (
     league_table,
+    path_horizon_s,
     replay_predict,
     replay_predict_main,
     results_json,
@@ -155,7 +157,9 @@ def test_errors(run_bag: Path, tmp_path: Path) -> None:
         w.add_topic('/deck/pose_true', 'geometry_msgs/msg/PoseStamped')
     with pytest.raises(BagError, match='needs'):
         replay_predict(empty, ['hold'], factories=FACTORIES)
-    assert replay_predict_main([str(empty), '--predictors', 'hold']) == 1
+    assert (
+        replay_predict_main([str(empty), '--predictors', 'hold']) == 2
+    )  # a bag without what it needs: bad input
     with pytest.raises(SystemExit):
         replay_predict_main([str(run_bag)])  # --predictors is required
 
@@ -222,3 +226,23 @@ def test_a_param_that_is_not_yaml_exits_2_naming_it(
     big = 'a:=' + '9' * 5000
     assert replay_predict_main([missing, '--predictors', 'persistence', '--param', big]) == 2
     assert '--param' in capsys.readouterr().err
+
+
+def test_default_horizons_stop_at_the_path_and_an_unscored_one_is_said(
+    run_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The default horizons are those the Paths reach (persistence, horizon_s 1 s: 0.25, 0.5, 1);
+    one asked beyond (2 s) is not scored: said on stderr, exit 1 (was a silent nan column)."""
+    pytest.importorskip('wave_predictor.nodes')
+    assert path_horizon_s(run_bag, {}) == 1.0  # no params file: the predictor default
+    assert path_horizon_s(run_bag, {'horizon_s': 2.5}) == 2.5
+    out = tmp_path / 'r.json'
+    base = [str(run_bag), '--predictors', 'persistence', '--warmup-fraction', '0.2']
+    base += ['--param', 'fusion_alpha:=1.0', '--mode', 'inprocess']
+    assert replay_predict_main([*base, '--json', str(out)]) == 0
+    got = json.loads(out.read_text())['persistence']
+    assert got['horizons_s'] == [0.25, 0.5, 1.0] and min(got['n_scored']) > 0
+    capsys.readouterr()
+    assert replay_predict_main([*base, '--horizons', '0.5', '2']) == 1
+    err = capsys.readouterr().err
+    assert 'not scored (nan): horizon(s) 2 s for persistence' in err and 'horizon_s' in err

@@ -58,6 +58,7 @@ from wave_bringup.bag.reader import bag_info, read_messages
 from wave_bringup.bag.records import BagMessage
 from wave_bringup.bag.replay import SETTLE_S
 from wave_bringup.config import parse_yaml, yaml_problem
+from wave_predictor.registry import PredictorSettings
 from wave_predictor.scoring import (
     DOF_NAMES,
     Column,
@@ -528,8 +529,29 @@ def _parse_params(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
+def path_horizon_s(bag: str | os.PathLike[str], overrides: Mapping[str, Any]) -> float:
+    """How far the replayed predictors' Paths reach [s]: ``--param horizon_s``, else the run's
+    (``params/predictor.yaml``), else the predictor default (PredictorSettings.horizon_s)."""
+    if 'horizon_s' in overrides:
+        return float(overrides['horizon_s'])
+    directory = Path(bag) if Path(bag).is_dir() else Path(bag).parent
+    path = directory / 'params' / 'predictor.yaml'
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+        for section in doc.values():
+            value = section['ros__parameters']['horizon_s']
+            return float(value)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError):
+        pass
+    return float(PredictorSettings().horizon_s)
+
+
 def replay_predict_main(argv: Sequence[str] | None = None) -> int:
-    """``wavecomp replay-predict BAG --predictors a,b,c [--horizons H ...] ...``; exit 0/1/2."""
+    """``wavecomp replay-predict BAG --predictors a,b,c [--horizons H ...] ...``.
+
+    Exit 0: every predictor scored at every horizon; 1: a predictor failed, or a horizon was not
+    scored (said on stderr); 2: bad input (no bag, an unreadable one, a bad --param).
+    """
     parser = argparse.ArgumentParser(
         prog='wavecomp replay-predict',
         description='Replay one recorded run into several predictors; print the league table.',
@@ -544,9 +566,11 @@ def replay_predict_main(argv: Sequence[str] | None = None) -> int:
         '--horizons',
         nargs='+',
         type=float,
-        default=list(DEFAULT_HORIZONS_S),
+        default=None,
         metavar='S',
-        help='horizons to score [s]',
+        help='horizons to score [s] (default: those of '
+        f'{", ".join(f"{h:g}" for h in DEFAULT_HORIZONS_S)} s that the Paths reach, i.e. up to '
+        "the predictors' horizon_s: the run's, else --param horizon_s:=H, else 1 s)",
     )
     parser.add_argument(
         '--warmup-fraction',
@@ -573,24 +597,45 @@ def replay_predict_main(argv: Sequence[str] | None = None) -> int:
     except BagError as exc:
         print(f'wavecomp replay-predict: error: {exc}', file=sys.stderr)
         return 2
+    horizons = args.horizons
+    if horizons is None:
+        reach = path_horizon_s(args.bag, params)
+        horizons = [h for h in DEFAULT_HORIZONS_S if h <= reach + 1e-9] or [reach]
     try:
         results = replay_predict(
             args.bag,
             names,
-            args.horizons,
+            horizons,
             warmup_fraction=args.warmup_fraction,
             params=params,
             mode=args.mode,
             timeout_s=args.timeout,
             progress=lambda s: print(s, file=sys.stderr, flush=True),
         )
-    except BagError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 1
+    except BagError as exc:  # no bag there, an unreadable one, or one without what it needs
+        print(f'wavecomp replay-predict: error: {exc}', file=sys.stderr)
+        return 2
+    # a horizon no forecast reached is said, never left as a silent nan column (issue 18)
+    unscored = [
+        (r.predictor, h)
+        for r in results
+        if not r.error
+        for h, n in zip(r.horizons_s, r.n_scored)
+        if not n
+    ]
+    if unscored:
+        hs = sorted({h for _p, h in unscored})
+        print(
+            f'wavecomp replay-predict: not scored (nan): horizon(s) {", ".join(f"{h:g}" for h in hs)} '
+            f's for {", ".join(sorted({p for p, _h in unscored}))}: no forecast pose at t + h '
+            '(a horizon beyond the Path\'s horizon_s: pass --param horizon_s:=H to forecast that '
+            'far) or no truth there',
+            file=sys.stderr,
+        )
     print(league_table(results, f'replay-predict {args.bag}'))
     if args.json:
         write_json(args.json, results_json(results))
-    return 1 if any(r.error for r in results) else 0
+    return 1 if any(r.error for r in results) or unscored else 0
 
 
 if __name__ == '__main__':
