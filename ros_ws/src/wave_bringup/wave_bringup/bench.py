@@ -39,13 +39,12 @@ def _with_run(cfg: ExperimentConfig, **changes: Any) -> ExperimentConfig:
 def bench_physics(cfg: ExperimentConfig, repeats: int = 3) -> dict[str, Any]:
     """Physics alone for ``cfg.run.duration_s`` of sim: best wall and CPU real-time factor."""
     from stewart_controller.geometry import StewartGeometry  # lazy: pybullet for this part only
-    from wave_sim.bench_physics import bench_driven  # lazy: pybullet (as above)
+    from wave_sim.bench_physics import bench_driven, best_of  # lazy: pybullet (as above)
     from wave_sim.world import SimWorld  # lazy: pybullet (as above)
 
     steps = max(1, int(round(cfg.run.duration_s * cfg.world.physics_hz)))
     with SimWorld(cfg.world, StewartGeometry()) as world:
-        runs = [bench_driven(world, steps) for _ in range(max(1, repeats))]
-    wall, cpu, sim = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
+        wall, cpu, sim = best_of(world, bench_driven, steps, max(1, repeats))
     return {'wall_time_s': wall, 'real_time_factor': sim / wall, 'cpu_real_time_factor': sim / cpu}
 
 

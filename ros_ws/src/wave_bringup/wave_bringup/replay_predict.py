@@ -138,6 +138,21 @@ def load_input(bag: str | os.PathLike[str]) -> ReplayInput:
     )
 
 
+def recorded_params(bag: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ROS parameters the run's predictor ran with (``params/predictor.yaml`` beside the
+    bag), or {} without the file."""
+    directory = Path(bag) if Path(bag).is_dir() else Path(bag).parent
+    path = directory / 'params' / 'predictor.yaml'
+    if not path.is_file():
+        return {}
+    params: dict[str, Any] = {}
+    doc = yaml.safe_load(path.read_text()) or {}
+    for section in doc.values():  # {node_name: {ros__parameters: {...}}}
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            params.update(section['ros__parameters'])
+    return params
+
+
 def run_params(
     bag: str | os.PathLike[str],
     data: ReplayInput,
@@ -153,20 +168,11 @@ def run_params(
     step. ``overrides`` come last.
     """
     keep_all = bool(predictor) and predictor == data.run_predictor
-    params: dict[str, Any] = {}
-    directory = Path(bag) if Path(bag).is_dir() else Path(bag).parent
-    path = directory / 'params' / 'predictor.yaml'
-    if path.is_file():
-        doc = yaml.safe_load(path.read_text()) or {}
-        for section in doc.values():  # {node_name: {ros__parameters: {...}}}
-            if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-                params.update(
-                    {
-                        k: v
-                        for k, v in section['ros__parameters'].items()
-                        if (keep_all or k in COMMON_PARAMS) and k != 'use_sim_time'
-                    }
-                )
+    params = {
+        k: v
+        for k, v in recorded_params(bag).items()
+        if (keep_all or k in COMMON_PARAMS) and k != 'use_sim_time'
+    }
     if 'sample_dt_s' not in params and data.stamps_ns.size > 1:
         params['sample_dt_s'] = float(np.median(np.diff(data.stamps_ns))) / 1e9
     params.update(overrides or {})
@@ -532,18 +538,8 @@ def _parse_params(items: Sequence[str]) -> dict[str, Any]:
 def path_horizon_s(bag: str | os.PathLike[str], overrides: Mapping[str, Any]) -> float:
     """How far the replayed predictors' Paths reach [s]: ``--param horizon_s``, else the run's
     (``params/predictor.yaml``), else the predictor default (PredictorSettings.horizon_s)."""
-    if 'horizon_s' in overrides:
-        return float(overrides['horizon_s'])
-    directory = Path(bag) if Path(bag).is_dir() else Path(bag).parent
-    path = directory / 'params' / 'predictor.yaml'
-    try:
-        doc = yaml.safe_load(path.read_text()) or {}
-        for section in doc.values():
-            value = section['ros__parameters']['horizon_s']
-            return float(value)
-    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError, AttributeError):
-        pass
-    return float(PredictorSettings().horizon_s)
+    value = overrides.get('horizon_s', recorded_params(bag).get('horizon_s'))
+    return float(PredictorSettings().horizon_s if value is None else value)
 
 
 def replay_predict_main(argv: Sequence[str] | None = None) -> int:

@@ -131,9 +131,10 @@ def settled_error(world: SimWorld, settle_s: float = 1.0) -> tuple[float, float,
     return e_pos, e_ang, e_leg
 
 
-def _best(
+def best_of(
     world: SimWorld, fn: Callable[[SimWorld, int], Timing], steps: int, repeats: int
 ) -> Timing:
+    """Best wall and CPU time of ``repeats`` runs of ``fn`` (and the sim time of one run)."""
     runs = [fn(world, steps) for _ in range(max(1, repeats))]
     return min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
 
@@ -180,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     with SimWorld(cfg, geom) as world:
         for name, fn in (('hold', bench_hold), ('driven', bench_driven)):
-            wall, cpu, sim = _best(world, fn, steps, args.repeats)
+            wall, cpu, sim = best_of(world, fn, steps, args.repeats)
             n = sim / world.physics_dt
             print(
                 f'  {name:7s} {n / wall:8.0f} steps/s  {1e6 * wall / n:6.1f} us/step  '
@@ -206,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             c = WorldConfig(**{**overrides, 'solver': solver, 'solver_iterations': iters})
             with SimWorld(c, geom) as world:
                 e_pos, e_ang, e_leg = settled_error(world)
-                wall, cpu, sim = _best(world, bench_driven, steps, args.repeats)
+                wall, cpu, sim = best_of(world, bench_driven, steps, args.repeats)
             print(
                 f'  {solver:8s} {iters:5d} {1e3 * e_pos:11.4f} {np.degrees(e_ang):12.5f} {1e3 * e_leg:11.4f} '
                 f'{sim / wall:8.1f}x {sim / cpu:7.1f}x'
