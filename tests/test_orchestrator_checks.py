@@ -35,7 +35,9 @@ class FakeMonitor:
     status_seen: dict[str, tuple[float, float]] = field(default_factory=dict)
     rogue: list[str] = field(default_factory=list)
 
-    def rogue_publishers(self, expected: dict[str, set[str]], allow: set[str]) -> list[str]:
+    def rogue_publishers(
+        self, expected: dict[str, set[str]], allow: set[str], own_pids: set[int]
+    ) -> list[str]:
         assert '/stewart/leg_command' in expected
         return self.rogue
 

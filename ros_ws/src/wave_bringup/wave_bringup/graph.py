@@ -291,6 +291,29 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     return {t: n for t, n in links.items() if n}
 
 
+#: the node name rclpy reports for an endpoint whose participant's names are not known yet
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
+#: eProsima's RTPS vendor id: the first two bytes of a Fast DDS GUID prefix
+FASTDDS_VENDOR = b'\x01\x0f'
+
+
+def participant_prefix(endpoint_gid: Any) -> bytes:
+    """The DDS participant (its 12-byte GUID prefix) that owns an endpoint (16-byte GID)."""
+    return bytes(endpoint_gid)[:12]
+
+
+def fastdds_pid16(prefix: bytes) -> int | None:
+    """The low 16 bits of the pid of the process that created a Fast DDS participant, else None.
+
+    Fast DDS 2.x builds a GUID prefix as vendor id (2 bytes), host id (2), the process id's two low
+    bytes (little-endian), 2 random bytes and the participant id (4); checked against a live
+    process in wave_bringup's test_graph_identity. Another vendor's layout is not guessed: None.
+    """
+    if len(prefix) < 6 or prefix[:2] != FASTDDS_VENDOR:
+        return None
+    return prefix[4] | prefix[5] << 8
+
+
 def expected_publishers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     """Contract topic → the node names allowed to publish on it (the roles the orchestrator starts).
 

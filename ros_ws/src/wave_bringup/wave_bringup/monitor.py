@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Collection
 from typing import Any
 
 import rclpy
@@ -12,7 +13,7 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from wave_bringup.graph import missing_links
+from wave_bringup.graph import UNKNOWN_NODE, fastdds_pid16, missing_links, participant_prefix
 from wavecomp_common.contract import DIAG_QOS
 from wavecomp_common.spin import make_executor, spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
@@ -56,6 +57,8 @@ class GraphMonitor:
         self.node.create_subscription(Clock, '/clock', self._on_clock, qos_profile_sensor_data)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, DIAG_QOS)
         self._start = self.node.create_client(Trigger, '/wave_sim/start')
+        #: DDS participants (GUID prefixes) seen publishing under a node name: the names they had
+        self.participant_names: dict[bytes, set[str]] = {}
 
     def _on_clock(self, msg: Clock) -> None:
         t = stamp_to_ns(msg.clock) / NS
@@ -103,7 +106,10 @@ class GraphMonitor:
         spin_for(self.executor, seconds)
 
     def rogue_publishers(
-        self, expected: dict[str, set[str]], allow_duplicates: set[str] | None = None
+        self,
+        expected: dict[str, set[str]],
+        allow_duplicates: set[str] | None = None,
+        own_pids: Collection[int] = (),
     ) -> list[str]:
         """One line per unexpected publisher on a contract topic (from the graph, by node name).
 
@@ -111,11 +117,27 @@ class GraphMonitor:
         under an expected node's name (a stranger may borrow the name), except for the nodes in
         ``allow_duplicates`` (restarted: the dead process's endpoints linger until its DDS lease
         expires).
+
+        An endpoint reported without its node's name (UNKNOWN_NODE: discovery has its participant
+        but not, or no longer, the participant's node names) is judged by its participant: one seen
+        before publishing under a name is that node's (at a killed process's lease expiry the
+        names go first), one whose Fast DDS GUID carries the pid of a process in ``own_pids`` is
+        one of the run's nodes whose names have not arrived yet (a restart). Any other stays
+        UNKNOWN_NODE in the line; the caller gives it a grace.
         """
+        own16 = {pid & 0xFFFF for pid in own_pids}
         out = []
         for topic, allowed in expected.items():
-            infos = self.node.get_publishers_info_by_topic(topic)
-            names = [i.node_name for i in infos]
+            names = []
+            for info in self.node.get_publishers_info_by_topic(topic):
+                prefix = participant_prefix(info.endpoint_gid)
+                if info.node_name != UNKNOWN_NODE:
+                    self.participant_names.setdefault(prefix, set()).add(info.node_name)
+                    names.append(info.node_name)
+                elif prefix in self.participant_names or fastdds_pid16(prefix) in own16:
+                    continue  # a participant of this run's whose names come (or went) first
+                else:
+                    names.append(info.node_name)
             for name in sorted(set(names)):
                 n = names.count(name)
                 if name not in allowed:

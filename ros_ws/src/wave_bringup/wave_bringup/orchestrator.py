@@ -46,6 +46,7 @@ from wave_bringup.config import ExperimentConfig, config_dict, config_hash
 from wave_bringup.graph import (
     SETTLE_S,
     STOP_ORDER,
+    UNKNOWN_NODE,
     NodeSpec,
     expected_publishers,
     lead_time_parts,
@@ -66,11 +67,9 @@ RESTARTABLE = ('hinf_filter', 'predictor')
 #: wall period of the graph checks (publishers per topic, stopped processes) [s]; a stranger that
 #: comes and goes between two checks is not seen (the range checks still hold, docs/security.md)
 CHECK_PERIOD_S = 0.1
-#: how long a publisher may stay unnamed (UNKNOWN_NODE) before it counts as a rogue [s of wall
-#: time]; every unnamed episode gets its own grace
+#: how long a publisher of a participant not known to be the run's may stay unnamed (UNKNOWN_NODE)
+#: before it counts as a rogue [s of wall time]; every unnamed episode gets its own grace
 UNNAMED_GRACE_S = 2.0
-#: the node name rclpy reports for an endpoint whose participant's names are not known yet
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 #: a /clock step larger than this, or any step back, is a clock jump [s of sim time]
 CLOCK_JUMP_S = 1.0
 #: a run id is one path component: letters, digits, '.', '_', '-', not starting with '.'
@@ -321,6 +320,8 @@ class Orchestrator:
         self.progress = progress
         self.extra_env = extra_env or {}
         self.procs: dict[str, NodeProcess] = {}
+        #: every node process started in this run, restarts and killed ones included
+        self.started_pids: set[int] = set()
         #: lifeline guards of the external nodes (wavecomp_common.guard), by role
         self.guards: dict[str, subprocess.Popen[bytes]] = {}
         self.result: dict[str, Any] = {}
@@ -383,6 +384,7 @@ class Orchestrator:
             self.guards[spec.role] = start_guard(proc.pid, self._lifeline[0], str(params_file), env)
         np_ = NodeProcess(spec, proc, log_path, log_file)
         self.procs[spec.role] = np_
+        self.started_pids.add(proc.pid)
         return np_
 
     # ---- the run -------------------------------------------------------------------------
@@ -564,11 +566,14 @@ class Orchestrator:
         if self.cfg.run.check_publishers:
             restarted = {r['role'] for r in self.result.get('restarts', [])}
             allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
-            rogue = monitor.rogue_publishers(expected_publishers(self.cfg), allow_dupes)
+            rogue = monitor.rogue_publishers(
+                expected_publishers(self.cfg), allow_dupes, self.started_pids
+            )
             if rogue and all(UNKNOWN_NODE in line for line in rogue):
-                # An endpoint is seen without its node's name while discovery catches up: a new
-                # process's writers before its node info, or a killed one's at its lease expiry
-                # (node info removed before the endpoints). Each episode gets UNNAMED_GRACE_S.
+                # Endpoints of the run's own participants are told apart by the monitor; one left
+                # unnamed is a participant it cannot place (another DDS vendor, or a process the
+                # run did not start, whose node info may still be on its way): UNNAMED_GRACE_S each
+                # episode.
                 first = self._unnamed_since = self._unnamed_since or now
                 if now - first < UNNAMED_GRACE_S:
                     rogue = []
