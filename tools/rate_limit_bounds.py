@@ -26,9 +26,9 @@ import math
 import numpy as np
 
 from wave_bringup.chain_eval import build_predictor, chain_record
-from wave_bringup.compare import parse_sea_states, parse_seeds
 from wave_bringup.config import load_config
 from wave_bringup.graph import lead_time_parts
+from wave_bringup.matrix import parse_sea_states, parse_seeds
 from wave_sim.ship import DeckMotionModel
 
 

@@ -12,6 +12,7 @@ import importlib.util
 import json
 import math
 import os
+import shutil
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -105,7 +106,8 @@ def synthetic_matrix(
     tmp_path_factory: pytest.TempPathFactory,
 ) -> tuple[Path, list[RunRecord], list[Any]]:
     """2 predictors × 1 sea state × 2 seeds through run_matrix (2 jobs), plus a failed and a crashing run."""
-    from wave_bringup.config import build_config
+    from wave_bringup.config import build_config, config_hash
+    from wave_bringup.provenance import code_version
 
     out = tmp_path_factory.mktemp('compare')
 
@@ -140,7 +142,11 @@ def synthetic_matrix(
             predictor=cfg.run.predictor,
             sea=cfg.sea.preset,
         )
-        return json.loads((run_dir / 'metrics.json').read_text())
+        metrics = json.loads((run_dir / 'metrics.json').read_text())
+        # what run_experiment stamps on every run (what --resume compares)
+        metrics.update({'config_hash': config_hash(cfg), 'code_version': code_version()})
+        (run_dir / 'metrics.json').write_text(json.dumps(metrics))
+        return metrics
 
     specs = matrix(['oracle', 'ar'], ['beaufort_5'], [1, 2, 3])
     records = run_matrix(
@@ -250,6 +256,27 @@ def test_resume_reuses_finished_runs(
     assert clash.status == 'failed' and 'exists' in clash.fault
 
 
+def test_resume_runs_again_what_another_config_or_code_version_made(
+    synthetic_matrix: tuple[Path, list[RunRecord], list[Any]], tmp_path: Path
+) -> None:
+    """--resume keeps a finished run only with the campaign's config hash and code version."""
+    from wave_bringup.config import build_config
+    from wave_bringup.matrix import reusable
+
+    out, _records, _cells = synthetic_matrix
+    run_dir = tmp_path / 'oracle_beaufort_5_s1'
+    shutil.copytree(out / 'runs' / 'oracle_beaufort_5_s1', run_dir)
+    same = {'predictor': 'oracle', 'seed': 1, 'duration_s': 8.0, 'warmup_s': 2.0}
+    cfg = build_config({'run': same, 'sea': {'preset': 'beaufort_5'}})
+    assert reusable(run_dir, cfg) is not None
+    longer = build_config({'run': {**same, 'duration_s': 9.0}, 'sea': {'preset': 'beaufort_5'}})
+    assert reusable(run_dir, longer) is None, 'another config was kept'
+    metrics = json.loads((run_dir / 'metrics.json').read_text())
+    metrics['code_version'] = {'git_commit': '0' * 40, 'git_dirty': False}
+    (run_dir / 'metrics.json').write_text(json.dumps(metrics))
+    assert reusable(run_dir, cfg) is None, 'another code version was kept'
+
+
 def test_compare_cli_help_and_bad_arguments(capsys: pytest.CaptureFixture[str]) -> None:
     from wave_bringup.cli import main
 
@@ -275,28 +302,18 @@ def test_compare_cli_help_and_bad_arguments(capsys: pytest.CaptureFixture[str]) 
 
 @pytest.mark.multiprocess
 def test_small_real_matrix(tmp_path: Path) -> None:
-    """2 predictors × 1 sea state × 2 seeds, 6 s each, 2 at a time, through the real graph (~40 s)."""
+    """2 predictors × 1 sea state × 2 swept actuator delays, 6 s each, through the real graph on
+    the default engine (an embedded Dask LocalCluster of 2 workers; ~40 s): finite numbers in
+    every column, a column for the swept key, every report, and every run's metrics.json saying
+    which worker ran it and with which code (tests/test_campaign.py: the other engines)."""
     from wave_bringup.compare import compare_main
 
     out = tmp_path / 'cmp'
     code = compare_main(
         [
-            '--predictors',
-            'persistence,fft_kalman',
-            '--sea-states',
-            '4',
-            '--seeds',
-            '1-2',
-            '--duration',
-            '6',
-            '--warmup',
-            '2',
-            '--jobs',
-            '2',
-            '--out',
-            str(out),
-            '--no-frames',
-            '--quiet',
+            *('--predictors', 'persistence,fft_kalman', '--sea-states', '4', '--seeds', '1'),
+            *('--sweep', 'actuator.delay_s=0.1,0.2', '--duration', '6', '--warmup', '2'),
+            *('--jobs', '2', '--out', str(out), '--no-frames', '--quiet'),
         ]
     )
     runs = list(csv.DictReader((out / 'runs.csv').open())) if (out / 'runs.csv').exists() else []
@@ -304,15 +321,27 @@ def test_small_real_matrix(tmp_path: Path) -> None:
         (r['run_id'], r['fault']) for r in runs if r['status'] != 'ok'
     ] or f'exit code {code}'
     rows = list(csv.DictReader((out / 'compare.csv').open()))
-    assert [(r['predictor'], r['sea_state'], r['n_ok'], r['n_runs']) for r in rows] == [
-        ('persistence', 'beaufort_4', '2', '2'),
-        ('fft_kalman', 'beaufort_4', '2', '2'),
+    cells = [(r['predictor'], r['sea_state'], r['actuator.delay_s'], r['n_ok']) for r in rows]
+    assert cells == [
+        ('persistence', 'beaufort_4', '0.1', '1'),
+        ('fft_kalman', 'beaufort_4', '0.1', '1'),
+        ('persistence', 'beaufort_4', '0.2', '1'),
+        ('fft_kalman', 'beaufort_4', '0.2', '1'),
     ]
     for row in rows:
         for k, _h, _g in COLUMNS:
             assert math.isfinite(float(row[f'{k}_mean'])), (row['predictor'], k)
     for r in runs:
         assert (out / r['report']).exists()
+        run_dir = out / 'runs' / r['run_id']
+        metrics = json.loads((run_dir / 'metrics.json').read_text())
+        assert metrics['executor'] == {'engine': 'dask', 'worker': r['worker']}
+        assert r['worker'].startswith('tcp://127.0.0.1:') and r['attempts'] == '1'
+        assert set(metrics['code_version']) & {'git_commit', 'packages'}
+        assert f'delay_s: {r["actuator.delay_s"]}' in (run_dir / 'config.yaml').read_text()
+    meta = json.loads((out / 'compare.json').read_text())['meta']
+    assert meta['executor']['engine'] == 'dask' and meta['executor']['local_cluster'] is True
+    assert meta['sweeps'] == {'actuator.delay_s': [0.1, 0.2]}
 
 
 def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) -> None:

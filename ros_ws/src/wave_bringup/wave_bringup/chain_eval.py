@@ -33,7 +33,6 @@ from tqdm import tqdm
 from hinf_filter.design import filter_delay_s
 from hinf_filter.filter import HinfFilterBank
 from wave_bringup.cli import _parse_set
-from wave_bringup.compare import CompareError, parse_predictors, parse_sea_states, parse_seeds
 from wave_bringup.config import ExperimentConfig, _merge, load_config
 from wave_bringup.graph import (
     band_limits,
@@ -43,6 +42,7 @@ from wave_bringup.graph import (
     predictor_sections,
     skill_horizon,
 )
+from wave_bringup.matrix import CompareError, parse_predictors, parse_sea_states, parse_seeds
 from wave_predictor.registry import (
     PredictorNodeConfig,
     PredictorSettings,

@@ -26,17 +26,17 @@ import argparse
 import csv
 import datetime as _dt
 import html
+import itertools
 import json
 import math
 import os
-import shutil
 import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -44,262 +44,38 @@ import numpy as np
 from tqdm import tqdm
 
 from wave_bringup import stop as stop_request
-from wave_bringup.cli import _parse_set, _sea_preset
-from wave_bringup.config import PREDICTOR_NAMES, load_config
+from wave_bringup.cli import _parse_set
+from wave_bringup.config import _merge, load_config
 from wave_bringup.landing import LIMITS_SOURCE, LandingLimits
-from wave_bringup.report import landing_summary, limits_from_args, render_report
+from wave_bringup.matrix import (
+    COLUMNS,
+    MAX_JOBS,
+    MAX_RUNS,
+    MAX_SEED,
+    MAX_SEEDS,
+    CompareError,
+    Runner,
+    RunRecord,
+    RunSpec,
+    Sweep,
+    _one_line,
+    _value_text,
+    default_jobs,
+    matrix,
+    new_record,
+    parse_predictors,
+    parse_sea_states,
+    parse_seeds,
+    parse_sweeps,
+    run_one,
+    sweep_overrides,
+)
+from wave_bringup.report import limits_from_args
 from wave_bringup.report.cli import add_landing_limit_args
-from wave_bringup.series import load_series
-from wave_sim.sea import PRESETS
 from wavecomp_common.config import ConfigError
 
-#: table columns: key, header, unit, extractor from (metrics, landing summary, duration_s)
-COLUMNS: tuple[tuple[str, str, Callable[[Mapping[str, Any], Mapping[str, Any]], float]], ...] = (
-    ('heave_reduction_pct', 'heave reduction [%]', lambda m, _l: m['reduction_pct']['heave']),
-    ('roll_rms_deg', 'pad roll RMS [deg]', lambda m, _l: m['platform_rms']['roll_deg']),
-    ('pitch_rms_deg', 'pad pitch RMS [deg]', lambda m, _l: m['platform_rms']['pitch_deg']),
-    ('pred_nrmse_heave', 'pred. NRMSE heave @τ', lambda m, _l: m['prediction']['nrmse']['heave']),
-    ('pred_nrmse_roll', 'pred. NRMSE roll @τ', lambda m, _l: m['prediction']['nrmse']['roll']),
-    ('pred_nrmse_pitch', 'pred. NRMSE pitch @τ', lambda m, _l: m['prediction']['nrmse']['pitch']),
-    (
-        'stroke_limit_pct',
-        'legs at stroke end [% ticks]',
-        lambda m, _l: m['legs']['stroke_limit_time_pct'],
-    ),
-    (
-        'actuator_saturation_pct',
-        'actuator saturation [% leg-time]',
-        lambda m, _lm: 100.0 * m['legs']['actuator_saturation_time_s'] / (6.0 * m['duration_s']),
-    ),
-    ('landing_deck_pct', 'landing window deck [%]', lambda _m, lm: lm['deck']['inside_pct']),
-    ('landing_pad_pct', 'landing window pad [%]', lambda _m, lm: lm['pad']['inside_pct']),
-)
 #: the metrics shown again as predictor × sea-state pivot tables
 PIVOTS = ('heave_reduction_pct', 'pred_nrmse_heave', 'landing_pad_pct')
-
-
-class CompareError(ValueError):
-    """Invalid matrix arguments (predictor, sea state, seeds) or output directory."""
-
-
-# ------------------------------------------------------------------------------------- matrix
-#: the largest seed a run takes (run.seed) and the most seeds one campaign may ask for
-MAX_SEED = 2**31 - 1
-MAX_SEEDS = 10_000
-#: the most runs at a time (each is five node processes)
-MAX_JOBS = 64
-
-
-def parse_seeds(text: str) -> list[int]:
-    """``'1-5'``, ``'1,3,8'``, ``'1-3,8'`` → sorted distinct seeds."""
-    out: set[int] = set()
-    for part in text.split(','):
-        part = part.strip()
-        if not part:
-            continue
-        try:
-            if '-' in part:
-                a, b = part.split('-', 1)
-                lo, hi = int(a), int(b)
-                if hi < lo:
-                    raise ValueError
-            else:
-                lo = hi = int(part)
-        except ValueError:
-            msg = f'--seeds: {part!r} is not a seed or a range a-b (e.g. 1-5 or 1,2,7)'
-            raise CompareError(msg) from None
-        if lo < 0 or hi > MAX_SEED:
-            msg = f'--seeds: {part!r} is outside the seeds allowed, [0, {MAX_SEED}]'
-            raise CompareError(msg)
-        if hi - lo + 1 + len(out) > MAX_SEEDS:  # checked before the range is built
-            msg = f'--seeds: {text!r} asks for more than {MAX_SEEDS} seeds'
-            raise CompareError(msg)
-        out.update(range(lo, hi + 1))
-    if not out:
-        msg = f'--seeds: {text!r} gives no seed'
-        raise CompareError(msg)
-    return sorted(out)
-
-
-def parse_sea_states(text: str) -> list[str]:
-    """``'3,4,5'`` (Beaufort numbers), ``'b4'``, ``'wmo_3'`` or preset names → preset names."""
-    out: list[str] = []
-    for part in text.split(','):
-        if not part.strip():
-            continue
-        name = _sea_preset(part)
-        if name not in PRESETS:
-            msg = (
-                f'--sea-states: {part.strip()!r} is not a sea preset; '
-                f'allowed Beaufort 0-8, wmo_0-6 or {", ".join(PRESETS)}'
-            )
-            raise CompareError(msg)
-        if name not in out:
-            out.append(name)
-    if not out:
-        raise CompareError('--sea-states: no sea state given')
-    return out
-
-
-def parse_predictors(text: str) -> list[str]:
-    out = []
-    for p in (x.strip() for x in text.split(',')):
-        if not p:
-            continue
-        if p not in PREDICTOR_NAMES:
-            msg = f'--predictors: {p!r} is not a predictor; allowed {", ".join(PREDICTOR_NAMES)}'
-            raise CompareError(msg)
-        if p not in out:
-            out.append(p)
-    if not out:
-        raise CompareError('--predictors: no predictor given')
-    return out
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run of the matrix."""
-
-    predictor: str
-    sea_state: str
-    seed: int
-
-    @property
-    def run_id(self) -> str:
-        return f'{self.predictor}_{self.sea_state}_s{self.seed}'
-
-    @property
-    def cell(self) -> tuple[str, str]:
-        return self.predictor, self.sea_state
-
-
-@dataclass
-class RunRecord:
-    """Outcome of one run: ``status`` 'ok' or 'failed' (``fault`` says why, in one line)."""
-
-    predictor: str
-    sea_state: str
-    seed: int
-    run_id: str
-    run_dir: str
-    status: str = 'failed'
-    fault: str = ''
-    values: dict[str, float] = field(default_factory=dict)
-    landing: dict[str, Any] = field(default_factory=dict)
-    report: str = ''  # path of the run's report/index.html ('' if none)
-    wall_s: float = float('nan')
-    reused: bool = False
-
-
-def matrix(
-    predictors: Sequence[str], sea_states: Sequence[str], seeds: Sequence[int]
-) -> list[RunSpec]:
-    """Every run, sea state-major (so early results cover every predictor)."""
-    return [RunSpec(p, s, k) for s in sea_states for k in seeds for p in predictors]
-
-
-# ----------------------------------------------------------------------------------- running
-Runner = Callable[..., Mapping[str, Any]]
-
-
-def _one_line(text: str) -> str:
-    lines = [ln.strip() for ln in str(text).splitlines() if ln.strip()]
-    return lines[0] if lines else 'unknown failure'
-
-
-def _values(metrics: Mapping[str, Any], landing: Mapping[str, Any]) -> dict[str, float]:
-    out: dict[str, float] = {}
-    for key, _h, get in COLUMNS:
-        try:
-            v = float(get(metrics, landing))
-        except (KeyError, TypeError, ValueError, ZeroDivisionError):
-            v = float('nan')
-        out[key] = v
-    return out
-
-
-def score_run(
-    rec: RunRecord,
-    metrics: Mapping[str, Any],
-    cfg: Any,
-    limits: LandingLimits,
-    report: bool,
-    frames: bool,
-) -> RunRecord:
-    """Landing window from the run's series, the table values, and (optionally) its report."""
-    run_dir = Path(rec.run_dir)
-    try:
-        rec.landing = landing_summary(load_series(run_dir), cfg, limits)
-    except Exception as exc:  # noqa: BLE001 - a run without a usable bag is a failed run
-        rec.status, rec.fault = 'failed', f'landing window: {_one_line(exc)}'
-        return rec
-    rec.values = _values(metrics, rec.landing)
-    rec.status = 'ok'
-    if report:
-        try:
-            rec.report = str(render_report(run_dir, frames=frames, limits=limits))
-        except Exception as exc:  # noqa: BLE001 - the numbers stand without the page
-            rec.fault = f'report: {_one_line(exc)}'
-    return rec
-
-
-def run_one(
-    spec: RunSpec,
-    cfg: Any,
-    runs_dir: Path,
-    limits: LandingLimits,
-    *,
-    report: bool = True,
-    frames: bool = True,
-    resume: bool = False,
-    runner: Runner | None = None,
-) -> RunRecord:
-    """Run (or, with ``resume``, reuse) one matrix run and score it; never raises."""
-    run_dir = runs_dir / spec.run_id
-    rec = RunRecord(spec.predictor, spec.sea_state, spec.seed, spec.run_id, str(run_dir))
-    t0 = time.monotonic()
-    try:
-        saved = json.loads((run_dir / 'metrics.json').read_text()) if resume else None
-    except (OSError, ValueError):
-        saved = None
-    if saved is not None and saved.get('exit_code') == 0:
-        rec.reused = True
-        metrics: Mapping[str, Any] = saved
-        page = run_dir / 'report' / 'index.html'
-        try:  # re-render a missing report, or one drawn with other landing limits
-            drawn = json.loads((page.parent / 'summary.json').read_text()).get('landing_limits')
-        except (OSError, ValueError):
-            drawn = None
-        report_now = report and (not page.exists() or drawn != asdict(limits))
-        rec = score_run(rec, metrics, cfg, limits, report_now, frames)
-        if report and page.exists():
-            rec.report = str(page)
-        rec.wall_s = float(saved.get('wall_time_s', float('nan')))
-        return rec
-    if run_dir.exists() and any(run_dir.iterdir()):
-        if not resume:
-            rec.fault = (
-                f'{run_dir} exists (use a new --out, or --resume to re-run failed runs only)'
-            )
-            return rec
-        shutil.rmtree(run_dir)  # a failed or interrupted run: run it again
-    if runner is None:
-        from wave_bringup.experiment import (  # lazy: rclpy only for runs; chain-eval has no ROS
-            run_experiment as runner,
-        )
-    try:
-        metrics = runner(cfg, runs_dir, run_id=spec.run_id, progress=False, quiet=True)
-    except Exception as exc:  # noqa: BLE001 - a run that cannot start is a failed run, not a crash
-        rec.fault = f'{type(exc).__name__}: {_one_line(exc)}'
-        rec.wall_s = time.monotonic() - t0
-        return rec
-    rec.wall_s = time.monotonic() - t0
-    if metrics.get('exit_code') != 0:
-        rec.fault = _one_line(
-            metrics.get('fault') or metrics.get('error') or f'exit code {metrics.get("exit_code")}'
-        )
-        return rec
-    return score_run(rec, metrics, cfg, limits, report, frames)
 
 
 def run_matrix(
@@ -329,25 +105,15 @@ def run_matrix(
     def work(spec: RunSpec) -> RunRecord:
         signum = stop_request.requested()
         if signum is not None:  # SIGINT/SIGTERM/SIGHUP: the runs going stop in order, no new one
-            return RunRecord(
-                spec.predictor,
-                spec.sea_state,
-                spec.seed,
-                spec.run_id,
-                str(runs_dir / spec.run_id),
-                fault=f'not run: interrupted by {signal.Signals(signum).name}',
+            return new_record(
+                spec,
+                runs_dir / spec.run_id,
+                f'not run: interrupted by {signal.Signals(signum).name}',
             )
         try:
             cfg = make_cfg(spec)
         except Exception as exc:  # noqa: BLE001 - e.g. ConfigError for this predictor/sea
-            rec = RunRecord(
-                spec.predictor,
-                spec.sea_state,
-                spec.seed,
-                spec.run_id,
-                str(runs_dir / spec.run_id),
-                fault=f'configuration: {_one_line(exc)}',
-            )
+            rec = new_record(spec, runs_dir / spec.run_id, f'configuration: {_one_line(exc)}')
         else:
             rec = run_one(
                 spec,
@@ -408,6 +174,14 @@ class Cell:
     runs: list[RunRecord]
     mean: dict[str, float]
     std: dict[str, float]
+    sweep: Sweep = ()
+
+    @property
+    def label(self) -> str:
+        """The predictor and the swept values: 'ar' or 'ar, delay_s=0.15'."""
+        return ', '.join(
+            [self.predictor] + [f'{k.rsplit(".", 1)[-1]}={_value_text(v)}' for k, v in self.sweep]
+        )
 
     @property
     def n(self) -> int:
@@ -419,25 +193,44 @@ class Cell:
 
 
 def summarise(
-    records: Sequence[RunRecord], predictors: Sequence[str], sea_states: Sequence[str]
+    records: Sequence[RunRecord],
+    predictors: Sequence[str],
+    sea_states: Sequence[str],
+    sweeps: Sequence[tuple[str, Sequence[Any]]] = (),
 ) -> list[Cell]:
-    """One :class:`Cell` per (predictor, sea state), sea-state-major, failed runs counted."""
+    """One :class:`Cell` per (predictor, sea state, point of the sweeps), sea-state-major, failed
+    runs counted."""
+    points: list[Sweep] = [
+        tuple(zip([k for k, _v in sweeps], combo, strict=True))
+        for combo in itertools.product(*(v for _k, v in sweeps))
+    ]
     cells = []
     for sea in sea_states:
-        for pred in predictors:
-            runs = sorted(
-                (r for r in records if r.predictor == pred and r.sea_state == sea),
-                key=lambda r: r.seed,
-            )
-            ok = [r for r in runs if r.status == 'ok']
-            mean, std = {}, {}
-            for key, _h, _g in COLUMNS:
-                v = np.array([r.values.get(key, math.nan) for r in ok], dtype=float)
-                v = v[np.isfinite(v)]
-                mean[key] = float(v.mean()) if v.size else math.nan
-                std[key] = float(v.std(ddof=1)) if v.size > 1 else math.nan
-            cells.append(Cell(pred, sea, runs, mean, std))
+        for point in points:
+            for pred in predictors:
+                runs = sorted(
+                    (
+                        r
+                        for r in records
+                        if r.predictor == pred
+                        and r.sea_state == sea
+                        and tuple(r.sweep.get(k) for k, _v in point) == tuple(v for _k, v in point)
+                    ),
+                    key=lambda r: r.seed,
+                )
+                ok = [r for r in runs if r.status == 'ok']
+                mean, std = {}, {}
+                for key, _h, _g in COLUMNS:
+                    v = np.array([r.values.get(key, math.nan) for r in ok], dtype=float)
+                    v = v[np.isfinite(v)]
+                    mean[key] = float(v.mean()) if v.size else math.nan
+                    std[key] = float(v.std(ddof=1)) if v.size > 1 else math.nan
+                cells.append(Cell(pred, sea, runs, mean, std, point))
     return cells
+
+
+def _sweep_keys(cells: Sequence[Cell]) -> list[str]:
+    return [k for k, _v in cells[0].sweep] if cells else []
 
 
 def _pm(mean: float, std: float) -> str:
@@ -473,16 +266,17 @@ def write_tables(
         )
     }
     keys = [k for k, _h, _g in COLUMNS]
+    swept = _sweep_keys(cells)
     with paths['csv'].open('w', newline='') as fh:
         w = csv.writer(fh)
         w.writerow(
-            ['predictor', 'sea_state', 'n_ok', 'n_runs']
+            ['predictor', 'sea_state', *swept, 'n_ok', 'n_runs']
             + [f'{k}_{s}' for k in keys for s in ('mean', 'std')]
             + ['failed_seeds', 'reports']
         )
         for c in cells:
             w.writerow(
-                [c.predictor, c.sea_state, c.n_ok, c.n]
+                [c.predictor, c.sea_state, *(_value_text(v) for _k, v in c.sweep), c.n_ok, c.n]
                 + [f'{v:.6g}' for k in keys for v in (c.mean[k], c.std[k])]
                 + [
                     ' '.join(str(r.seed) for r in c.runs if r.status != 'ok'),
@@ -492,7 +286,8 @@ def write_tables(
     with paths['runs'].open('w', newline='') as fh:
         w = csv.writer(fh)
         w.writerow(
-            ['predictor', 'sea_state', 'seed', 'run_id', 'status', 'fault', 'wall_s', 'reused']
+            ['predictor', 'sea_state', *swept, 'seed', 'run_id', 'status', 'fault', 'wall_s']
+            + ['reused', 'attempts', 'worker']
             + keys
             + ['report']
         )
@@ -501,12 +296,15 @@ def write_tables(
                 [
                     r.predictor,
                     r.sea_state,
+                    *(_value_text(r.sweep.get(k)) for k in swept),
                     r.seed,
                     r.run_id,
                     r.status,
                     r.fault,
                     f'{r.wall_s:.1f}',
                     r.reused,
+                    r.attempts,
+                    r.worker,
                 ]
                 + [f'{r.values.get(k, math.nan):.6g}' for k in keys]
                 + [_rel(r.report, out) if r.report else '']
@@ -522,6 +320,7 @@ def write_tables(
                     {
                         'predictor': c.predictor,
                         'sea_state': c.sea_state,
+                        'sweep': dict(c.sweep),
                         'n_ok': c.n_ok,
                         'n_runs': c.n,
                         'mean': c.mean,
@@ -555,8 +354,12 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 
 def _header_text(meta: Mapping[str, Any]) -> str:
     lim = meta['landing_limits']
+    sweeps = ''.join(
+        f' × {k} ({", ".join(_value_text(x) for x in v)})'
+        for k, v in meta.get('sweeps', {}).items()
+    )
     return (
-        f"{len(meta['predictors'])} predictors × {len(meta['sea_states'])} sea states × "
+        f"{len(meta['predictors'])} predictors × {len(meta['sea_states'])} sea states{sweeps} × "
         f"{len(meta['seeds'])} seeds, {meta['duration_s']:g} s per run (metrics after {meta['warmup_s']:g} s). "
         f"Mean ± sample std over the seeds that ran; n = runs that ran / runs asked for. "
         f"Landing window: % of time (after the warm-up) with |roll| ≤ {lim['roll_deg']:g}°, "
@@ -568,9 +371,11 @@ def _header_text(meta: Mapping[str, Any]) -> str:
 def _markdown(
     cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]
 ) -> str:
-    header = ['predictor', 'sea state', 'n'] + [h for _k, h, _g in COLUMNS] + ['runs (reports)']
+    swept = _sweep_keys(cells)
+    header = ['predictor', 'sea state', *swept, 'n'] + [h for _k, h, _g in COLUMNS]
+    header.append('runs (reports)')
     rows = [
-        [c.predictor, c.sea_state, f'{c.n_ok}/{c.n}']
+        [c.predictor, c.sea_state, *(_value_text(v) for _k, v in c.sweep), f'{c.n_ok}/{c.n}']
         + [_pm(c.mean[k], c.std[k]) for k, _h, _g in COLUMNS]
         + [_seed_links_md(c, out)]
         for c in cells
@@ -586,13 +391,13 @@ def _markdown(
     for key in PIVOTS:
         title = dict((k, h) for k, h, _g in COLUMNS)[key]
         seas = list(dict.fromkeys(c.sea_state for c in cells))
-        preds = list(dict.fromkeys(c.predictor for c in cells))
-        by = {(c.predictor, c.sea_state): c for c in cells}
+        preds = list(dict.fromkeys(c.label for c in cells))
+        by = {(c.label, c.sea_state): c for c in cells}
         text += [
             f'## {title}',
             '',
             _md_table(
-                ['predictor'] + seas,
+                [', '.join(['predictor', *swept])] + seas,
                 [[p] + [_pm(by[p, s].mean[key], by[p, s].std[key]) for s in seas] for p in preds],
             ),
             '',
@@ -604,6 +409,15 @@ def _markdown(
         if failed
         else ['none']
     )
+    retried = [r for r in records if r.attempts > 1]
+    if retried:
+        text += ['', '## Runs started again (the worker running them died)', '']
+        text += [
+            _md_table(
+                ['run', 'starts', 'last worker', 'status'],
+                [[r.run_id, str(r.attempts), r.worker, r.status] for r in retried],
+            )
+        ]
     return '\n'.join(text) + '\n'
 
 
@@ -617,9 +431,12 @@ def _html(
     cells: Sequence[Cell], records: Sequence[RunRecord], out: Path, meta: Mapping[str, Any]
 ) -> str:
     esc = html.escape
+    swept = _sweep_keys(cells)
     head = ''.join(
         f'<th>{esc(h)}</th>'
-        for h in ['predictor', 'sea state', 'n'] + [h for _k, h, _g in COLUMNS] + ['runs (reports)']
+        for h in ['predictor', 'sea state', *swept, 'n']
+        + [h for _k, h, _g in COLUMNS]
+        + ['runs (reports)']
     )
     body = []
     for c in cells:
@@ -635,7 +452,9 @@ def _html(
             )
         n_cls = '' if c.n_ok == c.n else ' class="bad"'
         body.append(
-            f'<tr><td>{esc(c.predictor)}</td><td>{esc(c.sea_state)}</td><td{n_cls}>{c.n_ok}/{c.n}</td>'
+            f'<tr><td>{esc(c.predictor)}</td><td>{esc(c.sea_state)}</td>'
+            + ''.join(f'<td>{esc(_value_text(v))}</td>' for _k, v in c.sweep)
+            + f'<td{n_cls}>{c.n_ok}/{c.n}</td>'
             + ''.join(f'<td>{esc(_pm(c.mean[k], c.std[k]))}</td>' for k, _h, _g in COLUMNS)
             + f'<td>{" ".join(links)}</td></tr>'
         )
@@ -646,8 +465,8 @@ def _html(
         f'<table><tr>{head}</tr>{"".join(body)}</table>',
     ]
     seas = list(dict.fromkeys(c.sea_state for c in cells))
-    preds = list(dict.fromkeys(c.predictor for c in cells))
-    by = {(c.predictor, c.sea_state): c for c in cells}
+    preds = list(dict.fromkeys(c.label for c in cells))
+    by = {(c.label, c.sea_state): c for c in cells}
     for key in PIVOTS:
         title = dict((k, h) for k, h, _g in COLUMNS)[key]
         rows = ''.join(
@@ -657,7 +476,7 @@ def _html(
             for p in preds
         )
         parts.append(
-            f'<h2>{esc(title)}</h2><table><tr><th>predictor</th>'
+            f'<h2>{esc(title)}</h2><table><tr><th>{esc(", ".join(["predictor", *swept]))}</th>'
             + ''.join(f'<th>{esc(s)}</th>' for s in seas)
             + f'</tr>{rows}</table>'
         )
@@ -673,6 +492,18 @@ def _html(
         if failed
         else '<p>none</p>'
     )
+    retried = [r for r in records if r.attempts > 1]
+    if retried:
+        parts.append('<h2>Runs started again (the worker running them died)</h2>')
+        parts.append(
+            '<table><tr><th>run</th><th>starts</th><th>last worker</th><th>status</th></tr>'
+            + ''.join(
+                f'<tr><td>{esc(r.run_id)}</td><td>{r.attempts}</td><td>{esc(r.worker)}</td>'
+                f'<td>{esc(r.status)}</td></tr>'
+                for r in retried
+            )
+            + '</table>'
+        )
     parts.append(
         '<p class="note">Also: <a href="compare.csv">compare.csv</a>, <a href="runs.csv">runs.csv</a>, '
         '<a href="compare.json">compare.json</a>.</p></body></html>'
@@ -707,8 +538,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--jobs',
         type=int,
-        default=1,
-        help=f'runs at a time, 1-{MAX_JOBS} (each is 5 node processes; default 1)',
+        help=f'graphs at a time on the embedded Dask LocalCluster, 1-{MAX_JOBS} (each is 5 node '
+        f'processes; default: one per two cores, here {default_jobs()})',
+    )
+    p.add_argument(
+        '--scheduler',
+        metavar='ADDRESS',
+        help='submit the runs to this Dask scheduler (e.g. tcp://10.0.0.5:8786) instead of an '
+        'embedded LocalCluster; its workers need the resource graph=1 (docs/campaigns.md)',
+    )
+    p.add_argument(
+        '--shared-out',
+        action='store_true',
+        help='the workers write every run straight into --out (the same path on every worker: a '
+        'shared filesystem); default with --scheduler: each run is written on its worker and '
+        'streamed back into --out',
+    )
+    p.add_argument(
+        '--sweep',
+        action='append',
+        metavar='SECTION.KEY=V1,V2,...',
+        help='sweep a config key over these values, an axis beside predictor, sea state and seed '
+        '(repeatable; e.g. --sweep actuator.delay_s=0.1,0.15,0.2); every value is checked first',
     )
     p.add_argument('--duration', type=float, help='sim time per run [s] (default: the config, 120)')
     p.add_argument(
@@ -727,7 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--resume',
         action='store_true',
-        help='reuse the finished runs in --out, re-run the failed ones',
+        help='reuse the runs in --out that finished with the same config and code version; run '
+        'the rest (failed, interrupted, never started, or of another config or commit)',
     )
     p.add_argument('--no-report', action='store_true', help='do not render each run\'s report')
     p.add_argument(
@@ -745,8 +597,13 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
         predictors = parse_predictors(args.predictors)
         seas = parse_sea_states(args.sea_states)
         seeds = parse_seeds(args.seeds)
-        if not 1 <= args.jobs <= MAX_JOBS:
-            raise CompareError(f'--jobs must be in [1, {MAX_JOBS}], got {args.jobs}')
+        jobs = default_jobs() if args.jobs is None else args.jobs
+        if not 1 <= jobs <= MAX_JOBS:
+            raise CompareError(f'--jobs must be in [1, {MAX_JOBS}], got {jobs}')
+        if args.scheduler and args.jobs is not None:
+            raise CompareError(
+                '--jobs sizes the embedded LocalCluster; with --scheduler the workers decide'
+            )
         base = _parse_set(args.set or [])
         run = base.setdefault('run', {})
         if args.duration is not None:
@@ -758,6 +615,10 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
             args.config, base
         )  # validates the shared settings before any run starts
         limits = limits_from_args(args, probe)
+        sweeps = parse_sweeps(args.sweep or [], args.config, base)
+        n_runs = len(predictors) * len(seas) * len(seeds) * math.prod(len(v) for _k, v in sweeps)
+        if n_runs > MAX_RUNS:
+            raise CompareError(f'the campaign asks for {n_runs} runs, at most {MAX_RUNS}')
     except (CompareError, ConfigError) as exc:
         print(f'wavecomp compare: {exc}', file=sys.stderr)
         return 2
@@ -780,32 +641,66 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
         return 2
 
     def make_cfg(spec: RunSpec) -> Any:
-        over = json.loads(json.dumps(base))
+        over = _merge(base, sweep_overrides(spec.sweep))
         over.setdefault('run', {}).update({'predictor': spec.predictor, 'seed': spec.seed})
         over.setdefault('sea', {})['preset'] = spec.sea_state
         return load_config(args.config, over)
 
-    specs = matrix(predictors, seas, seeds)
+    specs = matrix(predictors, seas, seeds, sweeps)
     t0 = time.monotonic()
+    engine: dict[str, Any] = {'engine': 'in-process threads', 'jobs': jobs}
     with stop_request.stop_on_signals():
-        records = run_matrix(
-            specs,
-            make_cfg,
-            out,
-            jobs=args.jobs,
-            limits=limits,
-            report=not args.no_report,
-            frames=not args.no_frames,
-            resume=args.resume,
-            progress=not args.quiet,
-            runner=runner,
-        )
+        if runner is not None:  # embedding and tests: the runs in this process's threads
+            records = run_matrix(
+                specs,
+                make_cfg,
+                out,
+                jobs=jobs,
+                limits=limits,
+                report=not args.no_report,
+                frames=not args.no_frames,
+                resume=args.resume,
+                progress=not args.quiet,
+                runner=runner,
+            )
+        else:
+            from wave_bringup.campaign import (  # lazy: Dask only for a campaign of real runs
+                CampaignError,
+                run_campaign,
+            )
+
+            try:
+                records, info = run_campaign(
+                    specs,
+                    make_cfg,
+                    out,
+                    scheduler=args.scheduler,
+                    jobs=jobs,
+                    shared=True if args.shared_out else None,
+                    limits=limits,
+                    report=not args.no_report,
+                    frames=not args.no_frames,
+                    resume=args.resume,
+                    progress=not args.quiet,
+                    say=lambda m: print(m, file=sys.stderr, flush=True),
+                )
+            except CampaignError as exc:
+                print(f'wavecomp compare: {exc}', file=sys.stderr)
+                return 2
+            engine = {
+                'engine': 'dask',
+                'scheduler': info.scheduler,
+                'local_cluster': info.local,
+                'workers': info.workers,
+                'shared_out': info.shared,
+            }
     meta = {
         'created': _dt.datetime.now().isoformat(timespec='seconds'),
         'predictors': predictors,
         'sea_states': seas,
         'seeds': seeds,
-        'jobs': args.jobs,
+        'sweeps': {k: v for k, v in sweeps},
+        'executor': engine,
         'duration_s': probe.run.duration_s,
         'warmup_s': probe.run.warmup_s,
         'config': str(args.config) if args.config else None,
@@ -814,7 +709,7 @@ def compare_main(argv: list[str] | None = None, runner: Runner | None = None) ->
         'wall_s': time.monotonic() - t0,
         'argv': list(argv) if argv is not None else sys.argv[1:],
     }
-    cells = summarise(records, predictors, seas)
+    cells = summarise(records, predictors, seas, sweeps)
     paths = write_tables(cells, records, out, meta)
     failed = [r for r in records if r.status != 'ok']
     print(paths['md'].read_text().split('\n## ')[0])

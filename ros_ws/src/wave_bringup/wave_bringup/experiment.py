@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from wave_bringup import stop as stop_request
-from wave_bringup.config import ExperimentConfig
+from wave_bringup.config import ExperimentConfig, config_hash
 from wave_bringup.graph import lead_time_parts
 from wave_bringup.orchestrator import (
     Orchestrator,
@@ -19,6 +19,7 @@ from wave_bringup.orchestrator import (
     lead_time_budget,
     save_json,
 )
+from wave_bringup.provenance import LOCAL_EXECUTOR, code_version
 from wave_bringup.report import compute_metrics, format_table, render_report
 from wave_bringup.series import load_series
 from wavecomp_common.contract import COMMANDS_OUT_OF_LIMITS
@@ -33,6 +34,7 @@ def run_experiment(
     quiet: bool = False,
     extra_env: dict[str, str] | None = None,
     launch_prefix: dict[str, list[str]] | None = None,
+    executor: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run ``cfg`` as a multi-process graph; returns the metrics dict with ``exit_code``.
 
@@ -48,7 +50,9 @@ def run_experiment(
     - 128 + N: stopped by signal N (SIGINT 130, SIGTERM 143, SIGHUP 129), in order.
 
     ``launch_prefix`` maps a node role to a command that execs the node (e.g.
-    ``['ip', 'netns', 'exec', 'host_a']``).
+    ``['ip', 'netns', 'exec', 'host_a']``). ``executor`` says where the run ran, recorded in
+    metrics.json (default ``{'engine': 'local'}``; a campaign task gives its Dask worker), beside
+    the code version and the config hash (what ``wavecomp compare --resume`` compares).
     """
     orch = Orchestrator(
         cfg,
@@ -82,6 +86,9 @@ def run_experiment(
     metrics: dict[str, Any] = {
         'run_id': orch.run_id,
         'run_dir': str(orch.run_dir),
+        'config_hash': config_hash(cfg),
+        'code_version': code_version(),
+        'executor': dict(executor or LOCAL_EXECUTOR),
         'lead_time': budget,
         'discovery': disc,
     }
