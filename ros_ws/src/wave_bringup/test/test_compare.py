@@ -390,6 +390,7 @@ def test_a_stop_signal_ends_the_campaign_after_the_runs_going(tmp_path: Path) ->
         (['--jobs', '0'], '--jobs must be in [1, 64], got 0'),
         (['--jobs', '1000'], '--jobs must be in [1, 64], got 1000'),
         (['--out', '{file}'], 'exists and is not a directory'),
+        (['--scheduler', 'tcp://127.0.0.1:1', '--jobs', '2'], '--jobs sizes the embedded'),
     ],
 )
 def test_bad_campaign_arguments_exit_2_before_any_run(

@@ -1,23 +1,28 @@
-"""``wavecomp compare``: a predictor × sea-state × seed campaign and its table.
+"""``wavecomp compare``: a predictor × sea-state × sweep × seed campaign and its table.
 
 ::
 
     wavecomp compare --predictors oracle,fft_kalman,ar,persistence --sea-states 3,4,5 --seeds 1-5 \\
-                     [--jobs N] [--duration S] [--warmup S] [--out DIR] [--config FILE] [--set K=V ...]
+                     [--sweep SECTION.KEY=V1,V2 ...] [--jobs N | --scheduler ADDRESS [--shared-out]] \\
+                     [--duration S] [--warmup S] [--out DIR] [--config FILE] [--set K=V ...] [--resume]
 
-Every (predictor, sea state, seed) is one :func:`wave_bringup.experiment.run_experiment` run
-(its own processes and its own leased ROS_DOMAIN_ID), ``--jobs`` of them at a time in threads
-(each run is a set of OS processes; the threads only wait on them). A tqdm bar counts the runs.
-``OUT/runs/<predictor>_<sea>_s<seed>/`` holds each run with its report; ``OUT`` gets
+Every (predictor, sea state, point of the sweeps, seed) is one
+:func:`wave_bringup.experiment.run_experiment` run (its own processes and its own leased
+ROS_DOMAIN_ID), run as a task on Dask distributed (:mod:`wave_bringup.campaign`: an embedded
+LocalCluster of ``--jobs`` single-graph workers, or the cluster at ``--scheduler``). A tqdm bar
+counts the finished runs. ``OUT/runs/<run id>/`` holds each run with its report; ``OUT`` gets
 
-* ``compare.csv``, ``compare.md``, ``compare.html``: one row per cell (predictor × sea state),
-  mean ± sample std (ddof = 1) over the seeds that ran, of the columns in :data:`COLUMNS`,
-  the number of runs that ran / were asked for, and links to every run's report;
-* ``runs.csv``: one row per run (failed runs with their one-line fault); ``compare.json``: all.
+* ``compare.csv``, ``compare.md``, ``compare.html``: one row per cell (predictor × sea state ×
+  swept values), mean ± sample std (ddof = 1) over the seeds that ran, of the columns in
+  :data:`COLUMNS`, the number of runs that ran / were asked for, and links to every run's report;
+* ``runs.csv``: one row per run (failed runs with their one-line fault, runs started again after
+  their worker died with their attempts); ``compare.json``: all.
 
 A failed run is never dropped: its cell shows ``n_ok/n`` and the run appears, with its fault,
 in the failed-runs table. Landing windows use :class:`wave_bringup.landing.LandingLimits`
 (defaults, or the ``--*-limit`` flags), computed from each run's recorded series.
+:func:`run_matrix` runs the same matrix in this process's threads with a given runner
+(embedding, tests).
 """
 
 from __future__ import annotations
@@ -515,10 +520,14 @@ def _html(
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog='wavecomp compare',
-        description='Run a predictor × sea-state × seed matrix of closed-loop experiments (each on its own '
-        'ROS domain) and write the table of mean ± std per cell (CSV, Markdown, HTML).',
+        description='Run a predictor × sea-state × seed matrix of closed-loop experiments, times any '
+        'config keys you --sweep, each run on its own ROS domain as a task on Dask distributed (an '
+        'embedded LocalCluster, or --scheduler), and write the table of mean ± std per cell (CSV, '
+        'Markdown, HTML). Exit 0: every run ok; 1: some failed (table written); 2: bad arguments; '
+        '128+N: stopped by signal N (--resume finishes it).',
         epilog='full matrix: wavecomp compare --predictors oracle,fft_kalman,ar,persistence '
-        '--sea-states 3,4,5 --seeds 1-5 --jobs 2',
+        '--sea-states 3,4,5 --seeds 1-5 --jobs 2; a sweep on a cluster: --sweep actuator.delay_s=0.1,0.2 '
+        '--scheduler tcp://HOST:8786 (docs/campaigns.md)',
     )
     p.add_argument(
         '--predictors',
