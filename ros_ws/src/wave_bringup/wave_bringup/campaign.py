@@ -457,13 +457,15 @@ def run_campaign(
             bar.update(len(results))
         cancel = Event(cancel_event_name(campaign), client=client)
         futures = {}
-        for spec, job in jobs_to_run:
+        for i, (spec, job) in enumerate(jobs_to_run):
             fut = client.submit(
                 run_task,
                 dataclasses.replace(job, submitted=time.time()),
                 key=f'wavecomp-{campaign}-{spec.run_id}',
                 resources={RESOURCE: 1},
                 pure=False,
+                priority=len(jobs_to_run)
+                - i,  # in matrix order: early results cover every predictor
             )
             futures[fut] = spec
         pending = set(futures)

@@ -36,6 +36,31 @@ def ros_context(ros_domain_id: int) -> Iterator[object]:
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+        destroy_nodes_of(ctx)
+        ctx.destroy()  # the participant goes once nothing uses the context
+
+
+def destroy_nodes_of(ctx: Any) -> int:
+    """Destroy every rclpy Node still alive in ``ctx``; how many there were.
+
+    A test that fails leaves its nodes alive in pytest's traceback (the frame locals), and with
+    them the context's DDS participant: its endpoints (a 'recorder' publishing /diagnostics and
+    subscribing to every topic) stay in the graph after the domain lease is released, and every
+    later test that leases the same domain sees a stranger there (seen: one failed recorder test
+    made 25 graph tests of the session fail as 'rogue publisher'). Called after the context is
+    shut down, before the lease is released.
+    """
+    import gc  # lazy: teardown only
+
+    from rclpy.node import Node  # lazy: rclpy (as above)
+
+    nodes = [o for o in gc.get_objects() if isinstance(o, Node) and o.context is ctx]
+    for node in nodes:
+        try:
+            node.destroy_node()
+        except Exception:  # noqa: BLE001, S110 - already destroyed, or its handle is gone
+            pass
+    return len(nodes)
 
 
 class NodeHarness:
