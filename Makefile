@@ -14,7 +14,7 @@ export PYTHONUNBUFFERED := 1
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: demo test test-fast lint venv colcon-check bench clean
+.PHONY: demo test test-fast lint venv colcon-check bench clean browser
 
 $(VENV)/.installed: requirements.txt $(foreach p,$(PKGS),ros_ws/src/$(p)/setup.py)
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "python3 must be 3.11 (pybullet has cp311 wheels only); got " + sys.version' \
@@ -30,8 +30,19 @@ venv: $(VENV)/.installed
 demo: venv
 	$(BIN)/wavecomp run --duration 120 $(DEMO_ARGS)
 
-test: venv lint colcon-check
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+test: venv lint colcon-check browser
+	$(BIN)/python -m pytest --durations=15 $(PYTEST_ARGS)
+
+# headless Chromium and its driver for tests/test_browser.py (Debian packages; root only). Where
+# they cannot be installed the browser test skips, saying what is missing; make test goes on.
+browser:
+	@if [ -x /usr/bin/chromium ] && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing chromium chromium-driver (apt-get) for the browser test"; \
+	  (DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null 2>&1 \
+	   || (apt-get update -q >/dev/null 2>&1 && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null 2>&1)) \
+	  || echo "could not install chromium: tests/test_browser.py will skip"; \
+	else echo "chromium not installed and not root: tests/test_browser.py will skip"; fi
 
 test-fast: venv
 	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
