@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
 
@@ -164,3 +167,58 @@ def test_an_external_predictor_is_started_by_its_command_with_the_shared_setting
     argv = node_command(spec, Path('/tmp/run/params/predictor.yaml'))
     assert argv == ['ls', '-l', 'my dir', '--ros-args', '--params-file',
                     '/tmp/run/params/predictor.yaml', '-r', '__node:=wave_predictor']  # fmt: skip
+
+
+class _Graph:
+    """What missing_links reads of a node's graph view: every node and subscription there."""
+
+    def __init__(self, cfg: Any) -> None:
+        self._req = required_subscribers(cfg)
+
+    def get_node_names_and_namespaces(self) -> list[tuple[str, str]]:
+        names = {n for subs in self._req.values() for n in subs} | {'wave_sim'}
+        return [(n, '/') for n in names]
+
+    def get_subscriptions_info_by_topic(self, topic: str) -> list[Any]:
+        return [SimpleNamespace(node_name=n) for n in self._req.get(topic, ())]
+
+
+def test_tick_0_waits_for_every_chain_writer_to_match_its_readers() -> None:
+    """The writer's side of DDS matching (issue 14's tick-0 race): the graph is complete only
+    when the filter, predictor and controller report as many matched readers on their topic as
+    it has required subscribers (the node and the recorder); an external predictor reports
+    nothing and is not waited for."""
+    from wave_bringup.graph import CHAIN_WRITERS, missing_links, writer_matches
+
+    cfg = load_config()
+    graph = _Graph(cfg)
+    names = {n for n, _ns in graph.get_node_names_and_namespaces()}
+    recorded = set(required_subscribers(cfg))
+    full = {w: {t: 2} for t, w in CHAIN_WRITERS.items()}  # the reader and the recorder
+    assert missing_links(graph, cfg, names, recorded, full) == []
+    assert missing_links(graph, cfg, names, recorded, None) == []  # not asked: not checked
+    short = {**full, 'wave_predictor': {'/deck/pose_predicted': 1}}
+    assert missing_links(graph, cfg, names, recorded, short) == [
+        'wave_predictor writer on /deck/pose_predicted matched readers (1 of 2)'
+    ]
+    silent = {w: v for w, v in full.items() if w != 'hinf_filter'}
+    assert missing_links(graph, cfg, names, recorded, silent) == [
+        'hinf_filter writer on /deck/pose_filtered matched readers (not reported yet)'
+    ]
+    external = load_config(
+        overrides={'run': {'predictor': 'external', 'predictor_command': sys.executable}}
+    )
+    ext_graph = _Graph(external)
+    ext_names = {n for n, _ns in ext_graph.get_node_names_and_namespaces()}
+    no_predictor = {w: v for w, v in full.items() if w != 'wave_predictor'}
+    assert missing_links(ext_graph, external, ext_names, recorded, no_predictor) == []
+    # as the nodes publish them: 'matched.<topic>' with the topic as the node names it
+    status = {
+        '/hinf_filter': {'level': 0, 'matched.deck/pose_filtered': 2, 'accepted': 5},
+        '/stewart_controller': {'matched./stewart/leg_command': 1},
+        '/wave_sim': {'sim_time_s': 0.0},
+    }
+    assert writer_matches(status) == {
+        'hinf_filter': {'/deck/pose_filtered': 2},
+        'stewart_controller': {'/stewart/leg_command': 1},
+    }

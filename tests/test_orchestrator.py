@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from rosbags.highlevel import AnyReader
 
+from wave_bringup.bag.diff import DATA_PREFIXES
 from wave_bringup.config import load_config
 from wave_bringup.experiment import run_experiment
 
@@ -50,8 +51,13 @@ def test_same_seed_same_numbers(tmp_path: Path) -> None:
     keys = ('deck_rms', 'platform_rms', 'reduction_pct', 'prediction', 'legs', 'deadline_misses')
     for key in keys:
         assert results[0][key] == results[1][key], key
-    c0, c1 = _counts(tmp_path / 'det0'), _counts(tmp_path / 'det1')
-    assert c0 == c1
+    # the data topics (wavecomp bag diff's); /diagnostics also carries the wall-clock reports of
+    # the chain's writers while they wait for tick 0 (QosWatch.watch_matches): not data
+    c0, c1 = (
+        {t: n for t, n in _counts(tmp_path / d).items() if t.startswith(DATA_PREFIXES)}
+        for d in ('det0', 'det1')
+    )
+    assert c0 == c1 and '/deck/pose_filtered' in c0
     ticks = int(round(12.0 * cfg.run.control_rate_hz)) + 1
     assert c0['/deck/pose_true'] == ticks and c0['/stewart/leg_command'] == ticks
     saved = json.loads((tmp_path / 'det0' / 'metrics.json').read_text())

@@ -108,6 +108,7 @@ class HinfFilterNode(Node):
         self.delay_announced = 0
         self.diag = DiagnosticsPublisher(self, hardware_id='hinf_filter')
         self.diag_timer = self.create_timer(1.0, self._publish_diagnostics)
+        self.qos_watch.watch_matches(self._publish_diagnostics)  # until the first input
         self.add_on_set_parameters_callback(self._on_set_parameters)
         s = self.design.summary()
         self.get_logger().info(
@@ -119,6 +120,7 @@ class HinfFilterNode(Node):
 
     # ---------------------------------------------------------------- input
     def _on_pose(self, msg: PoseStamped) -> None:
+        self.qos_watch.stop_watching_matches()
         t_ns = stamp_to_ns(msg.header.stamp)
         verdict = self.rejections.screen(t_ns, self._last_ns, msg.pose)
         if verdict == 'hold':
@@ -269,6 +271,7 @@ class HinfFilterNode(Node):
             'delay_changes_announced': self.delay_announced,
         }
         vals.update(self.rejections.diagnostic_values())
+        vals.update(self.qos_watch.matched_values())
         for name, w, dl in zip(DOF_NAMES, w0, self.bank.delays_s):
             vals[f'omega0_rad_s.{name}'] = f'{w:.6f}'
             vals[f'delay_s.{name}'] = f'{dl:.6f}'

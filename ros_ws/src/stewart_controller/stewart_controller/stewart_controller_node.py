@@ -169,6 +169,7 @@ class StewartControllerNode(Node):
         )
         self._stale_timer = self.create_timer(dt, self._on_stale_timer)
         self.create_timer(self.node_cfg.diagnostics_period_s, self._on_diagnostics)
+        qw.watch_matches(self._on_diagnostics)  # until the first input
         self.get_logger().info(
             f'lead time {self.controller.lead_time_s:.3f} s, control period {dt} s, '
             f'stale timeout {self.cfg.stale_timeout_s} s, neutral return after {self.cfg.neutral_return_after_s} s'
@@ -252,6 +253,7 @@ class StewartControllerNode(Node):
         return self.controller.lead_time_s - base + fd
 
     def _on_path(self, msg: Path) -> None:
+        self.qos_watch.stop_watching_matches()
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self._delay_events:
             self._tau_ns = s_to_ns(self.lead_time_at_s(ns_to_s(stamp_ns)))
@@ -387,6 +389,7 @@ class StewartControllerNode(Node):
         for key in sorted(k for k in c if k.startswith('limit_')):
             values[key] = c[key]
         values.update(self.rejections.diagnostic_values())
+        values.update(self.qos_watch.matched_values())
         q = self._last_q_target
         values['cond_command'] = jacobian_condition(self.geom, q) if q is not None else math.nan
         for key, v in self._fk.items():

@@ -274,6 +274,9 @@ def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factor
     assert stale[0] - clock[0] >= 0.1 * NS  # only after stale_timeout_s
     assert h.node.counts['stale_timer_commands'] == len(stale)
     assert h.node.counts['mode_hold'] > 0 and h.node.counts['mode_neutral_return'] > 0
+    # before its first Path the node also reports its writer's matched readers on /diagnostics
+    # (wall clock, until the first input: QosWatch.watch_matches); the periodic ones come after
+    n_before = len(h.diags)
     # the predictor comes back: per tick the clock first, then its Path (lockstep order)
     for c in clock[40:]:
         h.set_clock(c)
@@ -287,7 +290,7 @@ def test_stale_timer_holds_without_double_answers_and_diagnostics(harness_factor
     # /diagnostics: clock ran 10.0 → 11.18 s: one or two messages at the 1 s period
     h.set_clock(clock[-1] + NS)
     h.settle(0.1)
-    assert 1 <= len(h.diags) <= 3
+    assert 1 <= len(h.diags) - n_before <= 3
     values = {kv.key: kv.value for kv in h.diags[-1].status[0].values}
     assert h.diags[-1].status[0].name.endswith('stewart_controller')
     for key in (

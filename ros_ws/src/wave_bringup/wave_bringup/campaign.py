@@ -429,7 +429,10 @@ def run_campaign(
         workers = _graph_workers(client)
         if not workers:
             if scheduler:
-                client.wait_for_workers(1, timeout=30)
+                try:
+                    client.wait_for_workers(1, timeout=30)
+                except (TimeoutError, OSError):
+                    pass  # said below
                 workers = _graph_workers(client)
             if not workers:
                 raise CampaignError(

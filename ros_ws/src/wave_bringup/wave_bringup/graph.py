@@ -340,14 +340,46 @@ def expected_publishers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     }
 
 
+#: the chain's writers that report their matched readers before tick 0 (QosWatch.watch_matches):
+#: topic → the built-in node that publishes it
+CHAIN_WRITERS = {
+    '/deck/pose_filtered': 'hinf_filter',
+    '/deck/pose_predicted': 'wave_predictor',
+    '/stewart/leg_command': 'stewart_controller',
+}
+MATCHED_KEY = 'matched.'
+
+
+def writer_matches(node_status: dict[str, dict[str, Any]]) -> dict[str, dict[str, int]]:
+    """node name → {absolute topic: matched readers} from the nodes' /diagnostics values
+    (``matched.<topic>``); nodes that report none are absent."""
+    out: dict[str, dict[str, int]] = {}
+    for name, values in node_status.items():
+        got = {
+            '/' + k[len(MATCHED_KEY) :].lstrip('/'): int(v)
+            for k, v in values.items()
+            if k.startswith(MATCHED_KEY)
+        }
+        if got:
+            out[name.lstrip('/')] = got
+    return out
+
+
 def missing_links(
-    node: Any, cfg: ExperimentConfig, names: set[str], recorder_matched: set[str] | None
+    node: Any,
+    cfg: ExperimentConfig,
+    names: set[str],
+    recorder_matched: set[str] | None,
+    writer_matched: dict[str, dict[str, int]] | None = None,
 ) -> list[str]:
     """What is not up yet, seen from ``node``'s graph view: absent nodes, unmatched subscribers.
 
     ``recorder_matched``: topics whose recorder subscription has matched its publishers (from the
     recorder's /diagnostics status); a subscription visible in the graph may still be unmatched
-    at the DDS level, and what is published before the match is lost.
+    at the DDS level, and what is published before the match is lost. ``writer_matched``: the
+    same from the writer's side (:func:`writer_matches`): every chain writer in
+    :data:`CHAIN_WRITERS` must have matched as many readers as the topic has required
+    subscribers (an external predictor reports none: its link is left to the settle period).
     """
     seen = {n for n, _ns in node.get_node_names_and_namespaces()}
     out = [f'node {n}' for n in sorted(names - seen)]
@@ -362,6 +394,17 @@ def missing_links(
             and topic not in (recorder_matched or set())
         ):
             out.append(f'recorder matched on {topic}')
+    if writer_matched is None:
+        return out
+    required = required_subscribers(cfg)
+    for topic, writer in CHAIN_WRITERS.items():
+        if writer == 'wave_predictor' and predictor_command(cfg.run):
+            continue  # an external predictor node: no such report
+        need = len(required.get(topic, ()))
+        have = writer_matched.get(writer, {}).get(topic)
+        if need and (have is None or have < need):
+            shown = 'not reported yet' if have is None else f'{have} of {need}'
+            out.append(f'{writer} writer on {topic} matched readers ({shown})')
     return out
 
 
@@ -444,7 +487,15 @@ class InProcessGraph:
         matched = (
             {t for t, n in rec.matched_publishers().items() if n > 0} if rec is not None else None
         )
-        return not missing_links(self.nodes['wave_sim'], self.cfg, names, matched)
+        writers = {
+            name: {
+                '/' + t.lstrip('/'): pub.get_subscription_count()
+                for t, pub in n.qos_watch.publishers.items()
+            }
+            for name, n in ((n.get_name(), n) for n in self.nodes.values())
+            if hasattr(n, 'qos_watch')
+        }
+        return not missing_links(self.nodes['wave_sim'], self.cfg, names, matched, writers)
 
     def _spin_until(self, cond: Any, timeout_s: float | None) -> None:
         if not spin_until(self.executor, cond, timeout_s, period_s=0.05):

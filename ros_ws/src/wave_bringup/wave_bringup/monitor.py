@@ -13,7 +13,13 @@ from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from wave_bringup.graph import UNKNOWN_NODE, fastdds_pid16, missing_links, participant_prefix
+from wave_bringup.graph import (
+    UNKNOWN_NODE,
+    fastdds_pid16,
+    missing_links,
+    participant_prefix,
+    writer_matches,
+)
 from wavecomp_common.contract import DIAG_QOS
 from wavecomp_common.spin import make_executor, spin_for
 from wavecomp_common.time_utils import NS, stamp_to_ns
@@ -150,7 +156,9 @@ class GraphMonitor:
 
     def missing(self, cfg: Any, names: set[str]) -> list[str]:
         """What is not up yet: absent nodes, unmatched subscriptions, the start service."""
-        out = missing_links(self.node, cfg, names, self.recorder_matched)
+        out = missing_links(
+            self.node, cfg, names, self.recorder_matched, writer_matches(self.node_status)
+        )
         if not out and not self._start.service_is_ready():
             out.append('service /wave_sim/start')
         return out

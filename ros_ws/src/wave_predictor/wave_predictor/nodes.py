@@ -158,6 +158,7 @@ class PredictorNode(Node):
         self.diag_timer = self.create_timer(
             self.cfg.diagnostics_period_s, self._publish_diagnostics
         )
+        qw.watch_matches(self._publish_diagnostics)  # until the first input
         label = f' [{spec.label}]' if spec.label else ''
         self.get_logger().info(
             f'{NODE_NAME}: predictor {predictor}{label}, horizon {self.cfg.horizon_s} s, '
@@ -173,6 +174,7 @@ class PredictorNode(Node):
         return t_ns / NS
 
     def _on_pose(self, msg: PoseStamped) -> None:
+        self.qos_watch.stop_watching_matches()
         t_ns = stamp_to_ns(msg.header.stamp)
         verdict = self.rejections.screen(t_ns, self._last_ns, msg.pose)
         if verdict == 'hold':
@@ -342,6 +344,7 @@ class PredictorNode(Node):
             'cost_us_per_sample': f'{self._cost_us:.1f}',
         }
         vals.update(self.rejections.diagnostic_values())
+        vals.update(self.qos_watch.matched_values())
         freqs = st.get('frequencies_hz')
         if freqs is not None:
             for name, fc in zip(DOF_NAMES, freqs):

@@ -18,11 +18,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSPolicyKind, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+from rclpy.timer import Timer
 
 from wavecomp_common.config import param, validate
 from wavecomp_common.contract import DATA_QOS
@@ -60,6 +62,11 @@ def replace_reliability(profile: QoSProfile, reliability: ReliabilityPolicy) -> 
     )
 
 
+#: wall-clock period of the matched-reader poll before the first input, and of its reports [s]
+MATCH_POLL_S = 0.05
+MATCH_REPORT_S = 0.5
+
+
 class QosWatch:
     """Declares ``qos_reliability`` on ``node`` and creates its data-topic endpoints, whose
     incompatible-QoS events are logged once per topic and counted in :attr:`counts`."""
@@ -69,6 +76,10 @@ class QosWatch:
         self.config: TransportConfig = declare_config(node, TransportConfig)
         self.qos = data_qos(self.config.qos_reliability)
         self.counts: Counter[str] = Counter()
+        self.publishers: dict[str, Publisher] = {}
+        self._match_timer: Timer | None = None
+        self._matched_seen: dict[str, int] = {}
+        self._match_polls = 0
 
     def _report(self, side: str, topic: str, info: Any) -> None:
         try:
@@ -89,7 +100,41 @@ class QosWatch:
         events = PublisherEventCallbacks(
             incompatible_qos=lambda info: self._report('publisher', topic, info)
         )
-        return self._node.create_publisher(msg_type, topic, self.qos, event_callbacks=events)
+        pub = self._node.create_publisher(msg_type, topic, self.qos, event_callbacks=events)
+        self.publishers[topic] = pub
+        return pub
+
+    def matched_values(self) -> dict[str, int]:
+        """``{'matched.<topic>': readers matched}`` for every data publisher made here (what the
+        orchestrator waits for before tick 0: the writer's side of DDS matching)."""
+        return {f'matched.{t}': p.get_subscription_count() for t, p in self.publishers.items()}
+
+    def watch_matches(self, report: Callable[[], None]) -> None:
+        """Until :meth:`stop_watching_matches` (call it on the first input): ``report()`` (publish
+        /diagnostics with :meth:`matched_values`) at once whenever a data publisher's matched-reader
+        count changes, and every :data:`MATCH_REPORT_S` anyway (a status sent before the
+        orchestrator's reader matched is lost). On the wall clock: sim time stands still until
+        tick 0, which is what this is waiting for.
+
+        A lockstep tick published before every reader of the topic has matched is lost for good
+        (volatile): a deadline miss at t = 0 and a run that differs from its seed's other runs.
+        """
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        def poll() -> None:
+            now = {t: p.get_subscription_count() for t, p in self.publishers.items()}
+            self._match_polls += 1
+            every = max(1, round(MATCH_REPORT_S / MATCH_POLL_S))
+            if now != self._matched_seen or self._match_polls % every == 0:
+                self._matched_seen = now
+                report()
+
+        self._match_timer = self._node.create_timer(MATCH_POLL_S, poll, clock=steady)
+
+    def stop_watching_matches(self) -> None:
+        if self._match_timer is not None:
+            self._node.destroy_timer(self._match_timer)
+            self._match_timer = None
 
     def subscription(
         self, msg_type: Any, topic: str, callback: Callable[[Any], None]
