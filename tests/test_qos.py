@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 
+from wave_bringup.bag.diff import DATA_PREFIXES
 from wave_bringup.config import load_config
 from wave_bringup.experiment import run_experiment
 from wavecomp_common.config import ConfigError
@@ -32,11 +33,12 @@ DURATION_S = 10.0
 
 
 def _bag(run_dir: Path) -> tuple[dict[str, int], dict[str, str]]:
-    """(message count, offered reliability of the first publisher) per data topic."""
+    """(message count, offered reliability of the first publisher) per data topic (wavecomp bag
+    diff's: /diagnostics also carries the wall-clock reports of the writers before tick 0)."""
     counts, rel = {}, {}
     with AnyReader([run_dir]) as r:
         for c in r.connections:
-            if c.topic in LOG_TOPICS:
+            if c.topic in LOG_TOPICS or not c.topic.startswith(DATA_PREFIXES):
                 continue
             counts[c.topic] = c.msgcount
             qos = c.ext.offered_qos_profiles
