@@ -4,6 +4,7 @@ predict-eval CLI (json structure, table, plot), retiming of join artefacts, the 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -74,9 +75,31 @@ def test_cli_on_a_small_csv_writes_json_table_and_plot(
         )
     assert data['ar']['1'] < 0.05 < data['persistence']['1']  # a two-tone record is predictable
     assert data['fft_kalman']['2'] < data['persistence']['2']
-    text = capsys.readouterr().out
+    said = capsys.readouterr()
+    text = said.out
     assert 'predictor' in text and 'fft_kalman' in text and '2 s' in text
     assert png.stat().st_size > 10_000
+    # where the time went (issue 18): each predictor's own, then the rest as a share of the wall
+    line = next(ln for ln in said.err.splitlines() if ln.startswith('predict-eval: time in'))
+    for name in ('persistence', 'ar', 'fft_kalman', 'ls_ar_ref'):
+        assert re.search(rf'{name} \d+\.\d+ s \(\d+\.\d µs/sample\)', line), line
+    rest, share, wall = re.search(r'itself (\S+) s \((\S+) % of (\S+) s\)', line).groups()
+    # the share is printed to 0.1 %, the times to 1 ms (each off by up to half of that)
+    tol = 0.05 + 100.0 * 0.0005 * (1.0 / float(wall) + float(rest) / float(wall) ** 2)
+    assert 0.0 <= float(rest) <= float(wall) and float(share) == pytest.approx(
+        100.0 * float(rest) / float(wall), abs=tol
+    )
+
+
+def test_evaluate_times_the_predictor_apart_from_the_scorer(tmp_path: Path) -> None:
+    """predictor_s holds the build and every update/predict, no more than the whole call; the
+    per-sample cost is that loop time over the samples (the fit of ls_ar_ref is counted in
+    predictor_s, not in the per-sample cost)."""
+    rec = load_csv(_write_csv(tmp_path / 'rec.csv'))
+    for name in ('persistence', 'ls_ar_ref'):
+        r = evaluate(rec, name, (0.5, 1.0))
+        assert 0.0 < r.predictor_s <= r.total_s
+        assert r.cost_us * 1e-6 * rec.t_s.size <= r.predictor_s * (1 + 1e-9)
 
 
 def test_cli_column_selection_and_errors(

@@ -21,6 +21,8 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,7 @@ from wave_predictor.evaluate import (
     DEFAULT_HORIZONS_S,
     DeckModelFactory,
     EvalError,
+    EvalResult,
     evaluate,
     join_artefacts,
     league_table,
@@ -171,6 +174,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def timing_line(results: Sequence[EvalResult], wall_s: float) -> str:
+    """Where predict-eval's wall time went: each predictor's own time (building, fitting, every
+    update and predict) and the rest (reading the record, the loop around the predictors, the
+    scoring), as a share of ``wall_s`` (issue 18: under 10 %)."""
+    inside = sum(r.predictor_s for r in results)
+    rest = max(0.0, wall_s - inside)
+    parts = ', '.join(
+        f'{r.predictor} {r.predictor_s:.3f} s ({r.cost_us:.1f} µs/sample)' for r in results
+    )
+    return (
+        f'predict-eval: time in the predictors: {parts}; predict-eval itself {rest:.3f} s '
+        f'({100.0 * rest / wall_s if wall_s > 0 else 0.0:.1f} % of {wall_s:.3f} s)'
+    )
+
+
 def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
     """Entry point of ``wavecomp predict-eval``; returns the process exit code: 0 ok, 1 a horizon
     could not be scored for some predictor (said on stderr; its column is nan), 2 bad input.
@@ -178,6 +196,7 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     ``deck_model`` makes ``--synthetic`` records (:func:`wave_predictor.evaluate.synthetic_record`).
     """
     args = build_parser().parse_args(argv)
+    t_main = time.perf_counter()
     names = [n.strip() for n in args.predictor.split(',') if n.strip()]
     try:
         known = predictor_names(node_only=False)
@@ -256,6 +275,7 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
             file=sys.stderr,
         )
     print(league_table(results, title))
+    print(timing_line(results, time.perf_counter() - t_main), file=sys.stderr)
     if args.json:
         write_json(args.json, results_json(results))
     if args.plot:

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -371,6 +372,10 @@ class EvalResult:
     trace_t_s: np.ndarray  # scored origin times (for plots)
     trace_pred: np.ndarray  # (n_scored_all, k) forecasts
     trace_truth: np.ndarray  # (n_scored_all, k) truth (nan where unscored)
+    #: wall time [s] in the predictor (building or fitting it, every update and predict) and
+    #: the whole evaluate() call; the difference is the scorer's own overhead
+    predictor_s: float = math.nan
+    total_s: float = math.nan
 
     @property
     def predictor(self) -> str:
@@ -382,7 +387,7 @@ class EvalResult:
 
     @property
     def cost_us(self) -> float:
-        """Mean wall time per sample (update + predict) [µs]."""
+        """Mean wall time per sample in the predictor's update and predict [µs]."""
         return self.score.cost_us
 
     @property
@@ -454,7 +459,9 @@ def evaluate(
     n_warm = int(np.floor(warmup_fraction * n))
     dt = record.sample_dt_s
     check_time_step(dt, f'{record.source}: time step (median input step)')
+    t_call = time.perf_counter()
     pred = _build(predictor, record, col, n_warm, dt, dict(overrides or {}))
+    in_predictor = time.perf_counter() - t_call  # building it (a fit on the warm-up included)
     t, y = record.t_s, record.y[:, col]
     if protocol == 'steps':
         if not (
@@ -472,15 +479,22 @@ def evaluate(
     if progress:
         it = tqdm(it, total=n, desc=f'{predictor:>12s}', unit='smp', mininterval=0.5, leave=False)
     sample = np.empty(1)
-    t0 = time.perf_counter()
+    clock = time.perf_counter
+    per_sample = 0.0  # update (and predict) only: the scorer's own loop work is not counted
     for i in it:
         if i and t[i] - t[i - 1] > gap_reset_s:
             pred.reset()
         sample[0] = y[i]
+        c0 = clock()
         pred.update(t[i], sample)
         if i >= n_warm:
-            preds[i - n_warm] = pred.predict(h_eval)[:, 0]
-    cost_us = (time.perf_counter() - t0) / n * 1e6
+            out = pred.predict(h_eval)
+            per_sample += clock() - c0
+            preds[i - n_warm] = out[:, 0]
+        else:
+            per_sample += clock() - c0
+    cost_us = per_sample / n * 1e6
+    in_predictor += per_sample
     ts = t[n_warm:]
     if not np.all(np.isfinite(preds)):  # the maths overflowed: refuse, never a nan table
         i = int(np.argmax(~np.all(np.isfinite(preds), axis=1)))
@@ -523,7 +537,7 @@ def evaluate(
         {name: rmse},
         cost_us=cost_us,
     )
-    return EvalResult(score, ts, preds, truth)
+    return EvalResult(score, ts, preds, truth, in_predictor, time.perf_counter() - t_call)
 
 
 def results_json(results: Sequence[EvalResult]) -> dict[str, dict[str, float | None]]:
