@@ -31,7 +31,6 @@ import argparse
 import csv
 import datetime as _dt
 import html
-import itertools
 import json
 import math
 import os
@@ -74,6 +73,7 @@ from wave_bringup.matrix import (
     parse_sweeps,
     run_one,
     sweep_overrides,
+    sweep_points,
 )
 from wave_bringup.report import limits_from_args
 from wave_bringup.report.cli import add_landing_limit_args
@@ -205,10 +205,7 @@ def summarise(
 ) -> list[Cell]:
     """One :class:`Cell` per (predictor, sea state, point of the sweeps), sea-state-major, failed
     runs counted."""
-    points: list[Sweep] = [
-        tuple(zip([k for k, _v in sweeps], combo, strict=True))
-        for combo in itertools.product(*(v for _k, v in sweeps))
-    ]
+    points = sweep_points(sweeps)
     cells = []
     for sea in sea_states:
         for point in points:

@@ -288,6 +288,16 @@ def new_record(spec: RunSpec, run_dir: Path, fault: str = '') -> RunRecord:
     )
 
 
+def sweep_points(sweeps: Sequence[tuple[str, Sequence[Any]]]) -> list[Sweep]:
+    """Every point of the sweeps' product, in order: ``((key, value), ...)`` each (``[()]``
+    without sweeps)."""
+    keys = [k for k, _v in sweeps]
+    return [
+        tuple(zip(keys, combo, strict=True))
+        for combo in itertools.product(*(v for _k, v in sweeps))
+    ]
+
+
 def matrix(
     predictors: Sequence[str],
     sea_states: Sequence[str],
@@ -295,10 +305,7 @@ def matrix(
     sweeps: Sequence[tuple[str, Sequence[Any]]] = (),
 ) -> list[RunSpec]:
     """Every run, sea state-major, then the sweeps' points (so early results cover every predictor)."""
-    points: list[Sweep] = [
-        tuple(zip([k for k, _v in sweeps], combo, strict=True))
-        for combo in itertools.product(*(v for _k, v in sweeps))
-    ]
+    points = sweep_points(sweeps)
     return [
         RunSpec(p, s, k, pt) for s in sea_states for pt in points for k in seeds for p in predictors
     ]
