@@ -61,7 +61,16 @@ NODE_ONLY: dict[str, dict[str, str]] = {
         'flush_period_s': 'MCAP chunking, not an experiment setting',
         'diagnostics_period_s': 'period of /diagnostics, not an experiment setting',
     },
+    'live_view': {  # only with --live (the 'live' case)
+        'max_rate_hz': 'send rate per channel of the viewer, not an experiment setting',
+        'scene_rate_hz': 'scene rate of the viewer, not an experiment setting',
+        'backlog_messages': 'per-client send queue of the viewer, not an experiment setting',
+        'poll_period_s': 'how often the viewer follows what clients watch, not an experiment setting',
+        'diagnostics_period_s': 'period of /diagnostics, not an experiment setting',
+    },
 }
+#: roles started only on request: role -> the case that starts it
+OPTIONAL_ROLES = {'live_view': 'live'}
 
 #: the transport-fault window (issue 9) around hinf_filter: declared by wave_bringup.fault_wrap
 #: and supplied exactly when cfg.faults.transport_active; the production node has none
@@ -77,6 +86,7 @@ CASES: dict[str, dict[str, Any]] = {
     **{name: {'run': {'predictor': name}} for name in PROJECT_PREDICTORS},
     'step': {'run': {'scenario': 'step', 'step_height_m': 0.3, 'step_time_s': 4.0}},
     'transport_faults': {'faults': {'transport_duration_s': 2.0, 'drop_probability': 0.2}},
+    'live': {},  # wavecomp run --live 0 (an orchestrator option, not a config key)
 }
 
 
@@ -105,21 +115,21 @@ def ros_lease() -> Iterator[Any]:
 
 
 def _supplied(
-    cfg: ExperimentConfig, route: str, lease: Any, run_dir: Path
+    cfg: ExperimentConfig, route: str, lease: Any, run_dir: Path, live: Any = None
 ) -> list[tuple[NodeSpec, dict[str, Any], dict[str, Any]]]:
     """(spec, supplied parameters, Node kwargs) for every node, along one route of a run."""
     from rclpy.parameter import Parameter
 
     if route == 'overrides':  # what InProcessGraph passes
         out = []
-        for spec in node_specs(cfg, run_dir):
+        for spec in node_specs(cfg, run_dir, live=live):
             params = {**spec.params, 'use_sim_time': spec.use_sim_time}
             kwargs = {'parameter_overrides': [Parameter(k, value=v) for k, v in params.items()]}
             out.append((spec, params, kwargs))
         return out
     from wave_bringup.orchestrator import Orchestrator
 
-    orch = Orchestrator(cfg, run_dir, run_id='run', domain=lease, progress=False)
+    orch = Orchestrator(cfg, run_dir, run_id='run', domain=lease, progress=False, live=live)
     out = []
     for spec in orch.prepare():  # the files a node process is started with
         path = orch.run_dir / 'params' / f'{spec.role}.yaml'
@@ -146,10 +156,14 @@ def _destroy(node: Any) -> None:
 def test_every_declared_parameter_is_supplied_and_nothing_else(
     ros_lease: Any, tmp_path: Path, case: str, route: str
 ) -> None:
+    from wave_bringup.graph import LiveView
+
     lease, ctx = ros_lease
     cfg = load_config(overrides=CASES[case])
-    nodes = _supplied(cfg, route, lease, tmp_path)
-    assert {s.role for s, _p, _k in nodes} == set(NODE_ONLY)
+    live = LiveView(port=0) if case == 'live' else None
+    nodes = _supplied(cfg, route, lease, tmp_path, live)
+    started = {r for r, c in OPTIONAL_ROLES.items() if c == case}
+    assert {s.role for s, _p, _k in nodes} == set(NODE_ONLY) - set(OPTIONAL_ROLES) | started
     for spec, supplied, kwargs in nodes:
         node = _build(spec, ctx, kwargs)
         try:

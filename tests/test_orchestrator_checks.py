@@ -360,3 +360,50 @@ def test_a_run_directory_made_by_another_run_meanwhile_is_not_written(tmp_path: 
         assert (tmp_path / 'checks' / 'metrics.json').read_text() == '{"winner": true}'
     finally:
         orch.close()
+
+
+def test_a_dead_live_view_fails_the_start_but_not_a_running_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The live view is only a viewer (issue 19): if it dies before tick 0 (a busy port) the run
+    does not start; if it dies during the run, the run goes on without it, said on stderr, its
+    heartbeat no longer expected, and its publishers no longer allowed."""
+    import subprocess
+    import sys
+
+    from wave_bringup.graph import LIVE_ROLE, LiveView
+    from wave_bringup.orchestrator import NodeProcess
+
+    cfg = load_config(None, {'run': {'warmup_s': 1.0, 'duration_s': 30.0}})
+    live = LiveView(port=0)
+    assert LIVE_ROLE in expected_publishers(cfg, live=True)['/diagnostics']
+    assert LIVE_ROLE not in expected_publishers(cfg)['/diagnostics']
+
+    def dead_live(orch: Orchestrator) -> None:
+        spec = next(s for s in orch._specs if s.role == LIVE_ROLE)
+        log = tmp_path / f'{orch.run_id}_live.log'
+        log.write_text('configuration error: port: cannot listen on 127.0.0.1:8765 (busy)\n')
+        proc = subprocess.Popen([sys.executable, '-c', 'raise SystemExit(2)'])
+        proc.wait()
+        orch.procs[LIVE_ROLE] = NodeProcess(spec, proc, log, open(log, 'ab'))
+
+    for run_id, sim_time in (('before', None), ('during', 12.5)):
+        orch = Orchestrator(cfg, tmp_path, run_id=run_id, progress=False, live=live)
+        specs = node_specs(cfg, tmp_path / run_id, run_id, live=live)
+        assert [s.role for s in specs][:2] == ['recorder', LIVE_ROLE]
+        orch._init_checks(0.0, specs)
+        dead_live(orch)
+        if sim_time is None:
+            with pytest.raises(OrchestratorError, match='node live_view died with exit code 2'):
+                orch._check_alive(sim_time)
+            continue
+        orch._check_alive(sim_time)
+        assert LIVE_ROLE not in orch.procs
+        assert orch.result['live_view_died'] == {'exit_code': 2, 'sim_time_s': 12.5}
+        err = capsys.readouterr().err
+        assert 'the live view died with exit code 2 at t=12.50 s' in err
+        assert 'the run goes on without it' in err
+        # the other nodes' heartbeats are all fresh: the dead viewer's silence is not a fault
+        now = time.monotonic()
+        seen = {s.node_name: (now, 100.0) for s in specs if s.role != LIVE_ROLE}
+        orch._check_graph(FakeMonitor(status_seen=seen), 100.0)

@@ -24,6 +24,7 @@ setup(
         'console_scripts': [
             'wavecomp = wave_bringup.cli:main',
             'recorder_node = wave_bringup.recorder_node:main',
+            'live_view_node = wave_bringup.live_node:main',
         ],
     },
 )

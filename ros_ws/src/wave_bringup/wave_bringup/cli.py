@@ -171,6 +171,24 @@ def cmd_run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
+    live = None
+    if args.live is not None or args.live_host is not None:
+        from wave_bringup.graph import LiveView  # lazy: CLI startup (as the config)
+
+        try:
+            live = LiveView(
+                host=args.live_host or LiveView.host,
+                port=LiveView.port if args.live is None else args.live,
+            )
+        except ValueError as exc:
+            print(f'wavecomp: {exc}', file=sys.stderr)
+            return 2
+        if live.exposed:
+            print(
+                f'wavecomp: warning: the live view listens on {live.host}: anyone who can reach '
+                'this machine can watch the run (the Foxglove WebSocket has no authentication)',
+                file=sys.stderr,
+            )
     out = Path(args.out)
     created = [d for d in (out, *out.parents) if not d.exists()]
     if (why := _unwritable(out)) is not None:
@@ -183,7 +201,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     try:
         result = run_experiment(
-            cfg, out, run_id=args.run_id, progress=not args.quiet, launch_prefix=prefix
+            cfg, out, run_id=args.run_id, progress=not args.quiet, launch_prefix=prefix, live=live
         )
     except OrchestratorError as exc:  # refused before anything started (a bad launch prefix)
         _remove_empty(created)
@@ -406,6 +424,22 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument(
         '--set', action='append', metavar='SECTION.KEY=VALUE', help='override any config key'
     )
+    r.add_argument(
+        '--live',
+        nargs='?',
+        type=int,
+        const=8765,
+        metavar='PORT',
+        help='serve the run live to Foxglove / Lichtblick (Foxglove WebSocket) on PORT (default '
+        '8765; 0: any free port, said at start and in runs/<id>/live.json); it changes nothing '
+        'in the run. With --mode realtime you watch it at sea speed (docs/live.md)',
+    )
+    r.add_argument(
+        '--live-host',
+        metavar='HOST',
+        help='address the live view listens on (default 127.0.0.1, this machine only; 0.0.0.0 '
+        'exposes it to the network, without authentication)',
+    )
     r.add_argument('--no-record', action='store_true', help='do not record a bag')
     r.add_argument('--no-report', action='store_true', help='do not render the report')
     r.add_argument('--quiet', action='store_true', help='no progress bar')
@@ -414,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
         action='append',
         metavar='ROLE=COMMAND',
         help='run one node under a command that execs it, like ROS launch-prefix; roles: recorder, '
+        'live_view, '
         'wave_sim, hinf_filter, predictor, stewart_controller. E.g. wave_sim="ip netns exec '
         'host_a" puts the simulator on another (network-namespace) host; see docs/multihost.md',
     )

@@ -10,7 +10,7 @@ from typing import Any
 
 from wave_bringup import stop as stop_request
 from wave_bringup.config import ExperimentConfig, config_hash
-from wave_bringup.graph import lead_time_parts
+from wave_bringup.graph import LiveView, lead_time_parts
 from wave_bringup.orchestrator import (
     Orchestrator,
     OrchestratorError,
@@ -35,6 +35,7 @@ def run_experiment(
     extra_env: dict[str, str] | None = None,
     launch_prefix: dict[str, list[str]] | None = None,
     executor: dict[str, Any] | None = None,
+    live: LiveView | None = None,
 ) -> dict[str, Any]:
     """Run ``cfg`` as a multi-process graph; returns the metrics dict with ``exit_code``.
 
@@ -53,6 +54,7 @@ def run_experiment(
     ``['ip', 'netns', 'exec', 'host_a']``). ``executor`` says where the run ran, recorded in
     metrics.json (default ``{'engine': 'local'}``; a campaign task gives its Dask worker), beside
     the code version and the config hash (what ``wavecomp compare --resume`` compares).
+    ``live``: serve the run to Foxglove clients (wave_bringup.live_node); it changes nothing else.
     """
     orch = Orchestrator(
         cfg,
@@ -61,6 +63,7 @@ def run_experiment(
         progress=progress,
         extra_env=extra_env,
         launch_prefix=launch_prefix,
+        live=live,
     )
     say = (lambda *_a: None) if quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     if orch.renamed_from:

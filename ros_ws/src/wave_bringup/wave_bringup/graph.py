@@ -33,6 +33,48 @@ from wavecomp_common.spin import spin_until
 FAULT_WRAP_MODULE = 'wave_bringup.fault_wrap'
 #: every predictor runs from one module; ``--predictor NAME`` picks it (same node name, same topics).
 PREDICTOR_MODULE = 'wave_predictor'
+#: the simulator's measurement: tick 0 waits until its required readers have matched (start_readers)
+MEASURED = '/deck/pose_measured'
+#: the live view node (wave_bringup.live_node), started with ``--live``
+LIVE_ROLE = 'live_view'
+
+
+@dataclass(frozen=True)
+class LiveView:
+    """``wavecomp run --live [PORT] [--live-host HOST]``: where the live view listens.
+
+    Not part of the experiment (a run is the same with or without it: same config hash, same bag
+    data), so it is an orchestrator option rather than a config section. Port 0: any free port;
+    the node writes the one it got to ``<run_dir>/live.json``.
+    """
+
+    host: str = '127.0.0.1'
+    port: int = 8765
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.port <= 65535:
+            msg = f'--live PORT: expected a port in [0, 65535] (0: any free port), got {self.port}'
+            raise ValueError(msg)
+        if not self.host.strip():
+            raise ValueError('--live-host: expected an address to listen on, e.g. 127.0.0.1')
+
+    @property
+    def exposed(self) -> bool:
+        """True if other machines can connect (not a loopback address)."""
+        return not (self.host == 'localhost' or self.host.startswith('127.') or self.host == '::1')
+
+
+def live_spec(cfg: ExperimentConfig, live: LiveView, run_dir: Path | None) -> NodeSpec:
+    """The live view node of a run: where to listen, and the geometry its scene is drawn with."""
+    params: dict[str, Any] = {
+        'host': live.host,
+        'port': live.port,
+        'port_file': str(run_dir / 'live.json') if run_dir else '',
+        **flatten(cfg.geometry, 'geometry.'),
+    }
+    return NodeSpec(
+        LIVE_ROLE, LIVE_ROLE, 'wave_bringup.live_node', 'main', params, use_sim_time=False
+    )
 
 
 @dataclass(frozen=True)
@@ -88,14 +130,18 @@ def lead_time_parts(cfg: ExperimentConfig) -> dict[str, float]:
 
 
 def node_specs(
-    cfg: ExperimentConfig, run_dir: Path | None = None, run_id: str = 'run'
+    cfg: ExperimentConfig,
+    run_dir: Path | None = None,
+    run_id: str = 'run',
+    live: LiveView | None = None,
 ) -> list[NodeSpec]:
-    """Nodes in start order (recorder first, simulator last). Stop in reverse order of data flow."""
+    """Nodes in start order (recorder first, then the live view if asked, the simulator last).
+    Stop in reverse order of data flow. The live view changes no other node's parameters."""
     dt = 1.0 / cfg.run.control_rate_hz
     # each node's parameters: its config section's fields (one declaration, issue 17), plus what
     # only the orchestrator knows (the control period, lead-time parts, omega0, start readers)
     sim_params: dict[str, Any] = flatten_fields(cfg.run, SimRunConfig, 'sim.')
-    sim_params['sim.start_min_readers'] = 1 + int(cfg.run.record)  # the filter (+ the recorder)
+    sim_params['sim.start_readers'] = ','.join(sorted(required_subscribers(cfg)[MEASURED]))
     for name in (
         'sea',
         'ship',
@@ -174,6 +220,8 @@ def node_specs(
             ),
         }
         specs.append(NodeSpec('recorder', 'recorder', 'wave_bringup.recorder_node', 'main', rec))
+    if live is not None:
+        specs.append(live_spec(cfg, live, run_dir))
     name = cfg.run.predictor
     specs += [
         NodeSpec(
@@ -278,7 +326,7 @@ def required_subscribers(cfg: ExperimentConfig) -> dict[str, set[str]]:
     sim_time_nodes = {'hinf_filter', 'wave_predictor', 'stewart_controller'} | rec
     links = {
         '/clock': sim_time_nodes,
-        '/deck/pose_measured': {'hinf_filter'} | rec,
+        MEASURED: {'hinf_filter'} | rec,
         '/deck/pose_filtered': {'wave_predictor'} | rec,
         '/deck/pose_predicted': {'stewart_controller'} | rec,
         '/stewart/leg_command': {'wave_sim'} | rec,
@@ -314,17 +362,20 @@ def fastdds_pid16(prefix: bytes) -> int | None:
     return prefix[4] | prefix[5] << 8
 
 
-def expected_publishers(cfg: ExperimentConfig) -> dict[str, set[str]]:
+def expected_publishers(cfg: ExperimentConfig, live: bool = False) -> dict[str, set[str]]:
     """Contract topic → the node names allowed to publish on it (the roles the orchestrator starts).
 
     Any other publisher on these topics is a rogue (docs/security.md). /diagnostics has one
     publisher per node of the run (a stranger's status could fake the simulator's 'finished');
-    /rosout and /parameter_events have one per node and carry nothing the run acts on.
+    /rosout and /parameter_events have one per node and carry nothing the run acts on. ``live``:
+    the run has a live view, which publishes its status on /diagnostics only.
     """
     sim = {'wave_sim'}
     nodes = {'wave_sim', 'hinf_filter', 'wave_predictor', 'stewart_controller'}
     if cfg.run.record:
         nodes.add('recorder')
+    if live:
+        nodes.add(LIVE_ROLE)
     return {
         '/diagnostics': nodes,
         '/clock': sim,
@@ -413,7 +464,14 @@ def missing_links(
 #: published in between is lost). The orchestrator and the in-process graph both wait this long.
 SETTLE_S = 1.0
 
-STOP_ORDER = ('wave_sim', 'hinf_filter', 'predictor', 'stewart_controller', 'recorder')
+STOP_ORDER = (
+    'wave_sim',
+    'hinf_filter',
+    'predictor',
+    'stewart_controller',
+    LIVE_ROLE,
+    'recorder',
+)
 
 
 class InProcessGraph:

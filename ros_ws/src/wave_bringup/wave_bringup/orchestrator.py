@@ -44,9 +44,11 @@ import yaml
 from wave_bringup import stop as stop_request
 from wave_bringup.config import ExperimentConfig, config_dict, config_hash
 from wave_bringup.graph import (
+    LIVE_ROLE,
     SETTLE_S,
     STOP_ORDER,
     UNKNOWN_NODE,
+    LiveView,
     NodeSpec,
     expected_publishers,
     lead_time_parts,
@@ -296,9 +298,14 @@ class Orchestrator:
         progress: bool = True,
         extra_env: dict[str, str] | None = None,
         launch_prefix: dict[str, list[str]] | None = None,
+        live: LiveView | None = None,
     ) -> None:
         self.launch_prefix = check_launch_prefix(launch_prefix or {})  # before leasing a domain
         self.cfg = cfg
+        #: the live view to start beside the graph (``--live``), or None
+        self.live = live
+        #: the live view's address once it listens ({'url', 'host', 'port'}), from live.json
+        self.live_address: dict[str, Any] | None = None
         self.run_id = check_run_id(run_id) if run_id is not None else make_run_id(cfg)
         self.run_dir = Path(out_dir) / self.run_id
         self.renamed_from: str | None = None
@@ -351,7 +358,7 @@ class Orchestrator:
             'lead_time': budget,
         }
         (self.run_dir / 'config.yaml').write_text(yaml.safe_dump(resolved, sort_keys=False))
-        specs = node_specs(self.cfg, self.run_dir, self.run_id)
+        specs = node_specs(self.cfg, self.run_dir, self.run_id, live=self.live)
         for spec in specs:
             _params_file(self.run_dir / 'params' / f'{spec.role}.yaml', spec.node_name, spec)
         return specs
@@ -429,10 +436,45 @@ class Orchestrator:
                 p.returncode = code
                 if sim_time_s is not None and self._restart(role, p, code, sim_time_s):
                     continue
+                if role == LIVE_ROLE and sim_time_s is not None:
+                    self._live_died(p, code, sim_time_s)
+                    continue
                 self.fault = f'node {role} died with exit code {code}' + _death_cause(p.tail(5))
                 self.result['fault_detected_monotonic'] = time.monotonic()
                 msg = f'{self.fault}; last log lines ({p.log_path}):\n{p.tail()}'
                 raise OrchestratorError(msg)
+
+    def _live_died(self, p: NodeProcess, code: int, sim_time_s: float) -> None:
+        """The live view died during the run: it is only a viewer, so the run goes on without it
+        (said on stderr and in ``result['live_view_died']``); before tick 0 it fails the start."""
+        p.log_file.close()
+        del self.procs[LIVE_ROLE]
+        self.result['live_view_died'] = {'exit_code': code, 'sim_time_s': sim_time_s}
+        print(
+            f'wavecomp: warning: the live view died with exit code {code} at t={sim_time_s:.2f} s '
+            f'({_death_cause(p.tail(5)).lstrip(": ") or "see " + str(p.log_path)}); the run goes '
+            'on without it',
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def _read_live_address(self) -> None:
+        """Pick up the live view's address (live.json, written once it listens) and say it."""
+        if self.live is None or self.live_address is not None:
+            return
+        try:
+            self.live_address = json.loads((self.run_dir / 'live.json').read_text())
+        except (OSError, ValueError):
+            return
+        url = self.live_address['url']
+        self.result['live_url'] = url
+        if self.progress:
+            print(
+                f'wavecomp: live view on {url}: in Foxglove or Lichtblick, Open connection -> '
+                f'Foxglove WebSocket -> {url} (layout: docs/foxglove/wavecomp_live.json)',
+                file=sys.stderr,
+                flush=True,
+            )
 
     def _restart(self, role: str, p: NodeProcess, code: int, sim_time_s: float) -> bool:
         """Restart a dead node if the config allows it (counted in result['restarts'])."""
@@ -476,7 +518,10 @@ class Orchestrator:
         while True:
             self._check_alive()
             self._check_stop()
+            self._read_live_address()
             missing = monitor.missing(self.cfg, names)
+            if self.live is not None and self.live_address is None:
+                missing.append('live view listening')
             if missing:
                 up_since = None
             elif up_since is None:
@@ -553,6 +598,8 @@ class Orchestrator:
             else:
                 self._stopped_since.pop(role, None)
         for spec in self._specs:
+            if spec.role == LIVE_ROLE and LIVE_ROLE not in self.procs:
+                continue  # the live view died: the run went on without it (_live_died)
             seen = monitor.status_seen.get(spec.node_name, self._follow_start)
             period = float(spec.params.get('diagnostics_period_s', 1.0))
             if now - seen[0] > self.cfg.run.heartbeat_timeout_s and sim_time_s - seen[
@@ -567,7 +614,9 @@ class Orchestrator:
             restarted = {r['role'] for r in self.result.get('restarts', [])}
             allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
             rogue = monitor.rogue_publishers(
-                expected_publishers(self.cfg), allow_dupes, self.started_pids
+                expected_publishers(self.cfg, live=self.live is not None),
+                allow_dupes,
+                self.started_pids,
             )
             if rogue and all(UNKNOWN_NODE in line for line in rogue):
                 # Endpoints of the run's own participants are told apart by the monitor; one left

@@ -354,3 +354,50 @@ def test_domains_are_isolated() -> None:
         finally:
             for ctx in ctxs:
                 rclpy.try_shutdown(context=ctx)
+
+
+def test_start_waits_for_the_named_readers_not_for_any_reader(ros_context: Any) -> None:
+    """Tick 0 waits for the filter and the recorder by node name (issue 19): an extra reader of
+    the measurement (a live view, a ``topic echo``) can never stand in for one of them, and a
+    reader whose QoS can never match this writer does not block the start."""
+    from wavecomp_common.transport import data_qos
+
+    extra: list[Any] = []
+
+    def reader(h: Harness, name: str, qos: Any) -> None:
+        node = rclpy.create_node(name, context=ros_context)
+        node.create_subscription(PoseStamped, c.DECK_POSE_MEASURED, lambda _m: None, qos)
+        h.ex.add_node(node)
+        extra.append(node)
+
+    def drop_readers(h: Harness) -> None:
+        for node in extra:
+            h.ex.remove_node(node)
+            node.destroy_node()
+        extra.clear()
+
+    h = Harness(ros_context, {'sim.duration_s': 1.0, 'sim.start_readers': 'hinf_filter,recorder'})
+    try:
+        h.wait_matched()  # the probe reads the measurement: a reader, but not a named one
+        why = h.sim.not_ready()
+        assert 'hinf_filter, recorder not reading /deck/pose_measured' in why, why
+        reader(h, 'hinf_filter', c.DATA_QOS)
+        h.wait_until(lambda: 'recorder not reading' in h.sim.not_ready(), 10.0, 'filter seen')
+        reader(h, 'recorder', c.DATA_QOS)
+        h.wait_until(lambda: h.sim.not_ready() == '', 10.0, 'every visible reader matched')
+        assert h.sim.pub_meas.get_subscription_count() == 4  # the probe's two, filter, recorder
+    finally:
+        drop_readers(h)
+        h.close()
+    # best-effort data topics: the probe's two reliable readers can never match; not waited for
+    params = {'sim.duration_s': 1.0, 'sim.start_readers': 'hinf_filter'}
+    h = Harness(ros_context, {**params, 'qos_reliability': 'best_effort'})
+    try:
+        assert 'hinf_filter not reading' in h.sim.not_ready()
+        reader(h, 'hinf_filter', data_qos('best_effort'))
+        h.wait_until(lambda: h.sim.not_ready() == '', 10.0, 'ready despite the mismatch')
+        assert len(h.sim.get_subscriptions_info_by_topic(c.DECK_POSE_MEASURED)) == 3
+        assert h.sim.pub_meas.get_subscription_count() == 1
+    finally:
+        drop_readers(h)
+        h.close()

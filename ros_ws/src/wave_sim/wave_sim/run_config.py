@@ -57,16 +57,19 @@ class SimRunConfig:
 class SimConfig(SimRunConfig):
     """Run settings of the simulator node: the shared run settings plus the node's own."""
 
-    start_min_readers: int = param(
-        0,
-        0,
-        100,
+    start_readers: str = param(
         '',
-        'lockstep: ~/start is refused until /deck/pose_measured has this many matched '
-        'readers and /stewart/leg_command a matched writer (0 = no check)',
+        doc='lockstep: ~/start is refused until these nodes (comma-separated names) read '
+        '/deck/pose_measured, every reader it has is matched, and /stewart/leg_command has a '
+        'matched writer (empty = no check)',
     )
     autostart: bool = param(False, doc='start ticking at once instead of waiting for ~/start')
     diagnostics_period_s: float = param(1.0, 0.05, 60.0, 's', 'sim-time period of /diagnostics')
+
+    @property
+    def start_reader_names(self) -> tuple[str, ...]:
+        """The node names of ``start_readers``."""
+        return tuple(n.strip() for n in self.start_readers.split(',') if n.strip())
 
     @property
     def control_dt_ns(self) -> int:

@@ -34,6 +34,7 @@ import time
 import numpy as np
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.node import Node
+from rclpy.qos import QoSCompatibility, qos_check_compatible
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -194,12 +195,26 @@ class WaveSimNode(Node):
         lost for good (volatile durability): a deadline miss and a non-reproducible run. So the
         simulator checks its own matches: its measurement writer and its command reader.
         """
-        need = self.sim.start_min_readers
-        if need <= 0 or self.sim.mode != 'lockstep':
+        names = self.sim.start_reader_names
+        if not names or self.sim.mode != 'lockstep':
             return ''
+        topic = self.pub_meas.topic_name
+        infos = self.get_subscriptions_info_by_topic(topic)
+        missing = sorted(set(names) - {i.node_name for i in infos})
+        if missing:
+            return f'not ready: {", ".join(missing)} not reading {topic} yet'
+        # a reader whose QoS cannot match this writer will never count; every other one must
+        # have matched, so an extra reader (a live view, a `topic echo`) never stands in for a
+        # named one that is still matching
+        offered = self.pub_meas.qos_profile
+        need = sum(
+            1
+            for i in infos
+            if qos_check_compatible(offered, i.qos_profile)[0] != QoSCompatibility.ERROR
+        )
         have = self.pub_meas.get_subscription_count()
-        if have < need:
-            return f'not ready: {c.DECK_POSE_MEASURED} has {have} of {need} matched readers'
+        if have < max(need, len(names)):
+            return f'not ready: {topic} has {have} of {max(need, len(names))} matched readers'
         if self.sub_cmd.get_publisher_count() < 1:
             return f'not ready: {c.LEG_COMMAND} has no matched writer'
         return ''

@@ -26,6 +26,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rosgraph_msgs.msg import Clock
@@ -315,6 +316,22 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         metavar='S',
         help='sleep S seconds before the first message (discovery)',
     )
+    parser.add_argument(
+        '--live',
+        nargs='?',
+        type=int,
+        const=8765,
+        metavar='PORT',
+        help='also serve the replay to Foxglove / Lichtblick (Foxglove WebSocket) on PORT '
+        '(default 8765; 0: any free port); connect, then it plays (give --delay S for time to '
+        'connect, or --loop). The scene uses the geometry of the run\'s config.yaml (docs/live.md)',
+    )
+    parser.add_argument(
+        '--live-host',
+        metavar='HOST',
+        default='127.0.0.1',
+        help='address the live view listens on (default 127.0.0.1; 0.0.0.0 exposes it)',
+    )
     parser.add_argument('--quiet', action='store_true', help='no progress output')
     args = parser.parse_args(argv)
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
@@ -324,6 +341,14 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     except BagError as exc:
         print(f'wavecomp replay: error: {exc}', file=sys.stderr)
         return 2
+
+    if args.live is not None and not 0 <= args.live <= 65535:
+        parser.error(f'--live PORT must be in [0, 65535] (0: any free port), got {args.live}')
+    live = None
+    if args.live is not None:
+        live = _start_live(args)
+        if live is None:
+            return 2
 
     import rclpy  # lazy: rclpy (as above), and only after the bag has been checked
     from rclpy.context import Context  # lazy: rclpy (as above)
@@ -370,6 +395,8 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         for s, h in old.items():
             signal.signal(s, h)
         rclpy.try_shutdown(context=ctx)
+        if live is not None:
+            live.stop()
     if not args.quiet:
         print(file=sys.stderr)
     print(
@@ -381,6 +408,37 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         + ('; interrupted' if stop.is_set() else '')
     )
     return 0
+
+
+def _start_live(args: argparse.Namespace) -> Any:
+    """The live view process of ``replay --live`` once it listens (None: it did not start, said
+    on stderr)."""
+    import tempfile  # lazy: only with --live
+
+    from wave_bringup.live_node import LiveProcess, geometry_of_run  # lazy: rclpy, SDK
+    from wavecomp_common.config import ConfigError  # lazy: as above
+
+    env = {'ROS_DOMAIN_ID': str(args.domain_id)} if args.domain_id is not None else {}
+    workdir = Path(tempfile.mkdtemp(prefix='wavecomp_live_'))
+    live = LiveProcess(args.live_host, args.live, workdir, geometry_of_run(args.bag), env)
+    try:
+        url = live.wait_listening()
+    except ConfigError as exc:
+        print(f'wavecomp replay: error: {exc}', file=sys.stderr)
+        return None
+    if args.live_host not in ('127.0.0.1', 'localhost', '::1'):
+        print(
+            f'wavecomp replay: warning: the live view listens on {args.live_host}: anyone who can '
+            'reach this machine can watch (no authentication)',
+            file=sys.stderr,
+        )
+    print(
+        f'wavecomp replay: live view on {url}: in Foxglove or Lichtblick, Open connection -> '
+        f'Foxglove WebSocket -> {url}',
+        file=sys.stderr,
+        flush=True,
+    )
+    return live
 
 
 if __name__ == '__main__':
