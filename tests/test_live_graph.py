@@ -10,6 +10,7 @@ sim-time stamps advance. Every data topic of the two bags is compared message by
 from __future__ import annotations
 
 import json
+import re
 import threading
 import time
 from pathlib import Path
@@ -89,3 +90,57 @@ def test_live_view_streams_the_run_and_changes_nothing(tmp_path: Path) -> None:
     assert {r.topic for r in rows} >= {'/platform/pose', '/stewart/leg_command', '/clock'}
     for key in ('deck_rms', 'platform_rms', 'reduction_pct', 'legs', 'deadline_misses'):
         assert m_live[key] == m_plain[key], key
+
+
+def test_replay_live_serves_a_recorded_run_and_its_picture(tmp_path: Path) -> None:
+    """`wavecomp replay BAG --live 0`: a client gets the recorded poses with advancing stamps;
+    `python -m wave_bringup.live_view picture` draws the scene of the same bag."""
+    import os
+    import subprocess
+    import sys
+
+    from wavecomp_common.domain import lease_domain
+
+    cfg = load_config(
+        overrides={'run': {'duration_s': 6.0, 'warmup_s': 1.0, 'seed': 3, 'report': False}}
+    )
+    m = run_experiment(cfg, tmp_path, run_id='rec', progress=False, quiet=True)
+    assert m['exit_code'] == 0, m.get('error')
+    bag = tmp_path / 'rec'
+    with lease_domain() as lease:
+        proc = subprocess.Popen(
+            [sys.executable, '-m', 'wave_bringup.cli', 'replay', str(bag), '--live', '0']
+            + ['--delay', '3', '--domain-id', str(lease.domain_id), '--quiet'],
+            stderr=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            text=True,
+            env={**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'},
+        )
+        try:
+            assert proc.stderr is not None
+            line = proc.stderr.readline()  # the first line: where the live view listens
+            found = re.search(r'live view on (ws://127\.0\.0\.1:\d+)', line)
+            assert found, line
+            with LiveClient(found.group(1)) as client:
+                client.subscribe(['/platform/pose'])
+                got = list(client.messages(8.0))
+            assert proc.wait(30) == 0
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    stamps = [g.log_time_ns for g in got]
+    assert len(stamps) > 20 and stamps == sorted(set(stamps))
+    assert (stamps[-1] - stamps[0]) / 1e9 > 3.0  # most of the 6 s bag, at its own stamps
+    png = tmp_path / 'scene.png'
+    out = subprocess.run(
+        [sys.executable, '-m', 'wave_bringup.live_view', 'picture', str(bag), '--at', '4']
+        + ['--out', str(png)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    from PIL import Image
+
+    with Image.open(png) as im:
+        assert im.size[0] > 400 and len(set(im.convert('RGB').getdata())) > 50  # drawn, not blank

@@ -23,7 +23,7 @@ from rclpy.serialization import serialize_message
 from stewart_controller.geometry import StewartGeometry
 from stewart_controller.kinematics import inverse_kinematics
 from wave_bringup import live_view as lv
-from wave_bringup.bag.samples import CONTRACT_TOPICS, sample_message
+from wave_bringup.bag.samples import sample_message
 from wavecomp_common.config import ConfigError
 from wavecomp_common.pose import quat_from_rpy
 
@@ -50,21 +50,6 @@ def test_cdr_stamp_refuses_what_is_not_plain_cdr() -> None:
     assert lv.cdr_stamp_ns(bad_nsec) is None
     big_endian = b'\x00\x00\x00\x00' + (7).to_bytes(4, 'big') + (5).to_bytes(4, 'big')
     assert lv.cdr_stamp_ns(big_endian) == 7 * 10**9 + 5
-
-
-def test_throttle_bounds_the_rate_and_never_bursts_after_a_gap() -> None:
-    th = lv.Throttle(30.0)
-    # 300 messages/s for 2 s: at most one per period (+1 for the first), the rest counted
-    times = np.arange(0.0, 2.0, 1.0 / 300.0)
-    sent = [t for t in times if th.due(float(t))]
-    assert len(sent) <= 2.0 * 30.0 + 1 and len(sent) >= 2.0 * 30.0 - 1
-    assert min(np.diff(sent)) >= 1.0 / 30.0 - 1e-9
-    assert th.sent == len(sent) and th.dropped == len(times) - len(sent)
-    # after a 5 s gap: one message, then the period again (no catching up)
-    assert th.due(7.0)
-    assert not th.due(7.0 + 0.5 / 30.0)
-    with pytest.raises(lv.LiveViewError, match='rate_hz'):
-        lv.Throttle(0.0)
 
 
 def test_leg_usage_closed_form_cases() -> None:
@@ -110,20 +95,6 @@ def test_leg_endpoints_give_the_inverse_kinematics_lengths() -> None:
     assert lv.leg_endpoints(scene, lv.SceneInput(deck=deck)) is None
 
 
-def _proto(msg: Any) -> Any:
-    """A foxglove SDK message decoded through its own advertised protobuf schema."""
-    from google.protobuf import descriptor_pb2, descriptor_pool
-    from google.protobuf.message_factory import GetMessageClass
-
-    schema = type(msg).get_schema()
-    pool = descriptor_pool.DescriptorPool()
-    for fd in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
-        pool.Add(fd)
-    out = GetMessageClass(pool.FindMessageTypeByName(schema.name))()
-    out.ParseFromString(msg.encode())
-    return out
-
-
 def test_scene_has_deck_pad_legs_and_forecast_with_limit_colours() -> None:
     geom = StewartGeometry()
     scene = lv.SceneGeometry.from_stewart(geom)
@@ -132,7 +103,7 @@ def test_scene_has_deck_pad_legs_and_forecast_with_limit_colours() -> None:
     lengths = (2.5, 2.5, 2.5, 2.5, 2.5, geom.leg_max_m)  # leg_6 at its end stop
     predicted = tuple(lv.PoseSample((0.0, 0.0, 0.5 + 0.01 * i), (0, 0, 0, 1), i) for i in range(21))
     inp = lv.SceneInput(deck, pad, lengths, (0.0,) * 6, predicted)
-    su = _proto(lv.scene_update(scene, inp))
+    su = lv.decode_protobuf(lv.scene_update(scene, inp))
     by_id = {e.id: e for e in su.entities}
     assert set(by_id) == {'deck', 'pad', 'legs', 'predicted_deck'}
     assert by_id['deck'].frame_id == 'deck' and by_id['pad'].frame_id == 'platform'
@@ -145,7 +116,7 @@ def test_scene_has_deck_pad_legs_and_forecast_with_limit_colours() -> None:
     assert legs.colors[11].r > 0.8 and legs.colors[11].g < 0.2  # at the end stop: red
     path = by_id['predicted_deck'].lines[0]
     assert [p.z for p in path.points] == pytest.approx([0.5 + 0.01 * i for i in range(21)])
-    tf = _proto(lv.frame_transforms(inp))
+    tf = lv.decode_protobuf(lv.frame_transforms(inp))
     assert [(t.parent_frame_id, t.child_frame_id) for t in tf.transforms] == [
         ('world', 'deck'),
         ('world', 'platform'),
@@ -248,7 +219,15 @@ def test_node_serves_every_contract_topic_with_its_schema(live: _Harness, tmp_pa
         assert ch.schema == message_definition(type_name)
     assert channels[lv.SCENE_TOPIC].schema_name == 'foxglove.SceneUpdate'
     assert channels[lv.TF_TOPIC].schema_encoding == 'protobuf'
-    assert set(CONTRACT_TOPICS) <= set(lv.LIVE_TOPICS)
+    # every topic the contract module names (DESIGN.md §4) is served
+    from wavecomp_common import contract
+
+    named = {
+        '/' + v.lstrip('/')
+        for k, v in vars(contract).items()
+        if k.isupper() and isinstance(v, str) and '/' in v and not k.startswith('REJECT')
+    }
+    assert len(named) >= 10 and named <= set(lv.LIVE_TOPICS), named - set(lv.LIVE_TOPICS)
 
 
 def test_node_subscribes_only_while_a_client_watches(live: _Harness) -> None:
@@ -269,7 +248,7 @@ def test_node_subscribes_only_while_a_client_watches(live: _Harness) -> None:
         m.header.stamp.sec, m.header.frame_id = k, 'world'
         m.pose.position.z, m.pose.orientation.w = 0.1 * k, 1.0
         pub.publish(m)
-        time.sleep(0.03)  # under max_rate_hz (60): every one is sent
+        time.sleep(0.05)  # slower than the sampling (max_rate_hz 60): every one is taken
     got = list(client.messages(1.0))
     decoder = Decoder()
     decoded = [decoder.decode(g) for g in got]
@@ -281,27 +260,65 @@ def test_node_subscribes_only_while_a_client_watches(live: _Harness) -> None:
     assert live.wait_for(lambda: live.node.subscribed_topics == ())
 
 
+def test_node_samples_a_fast_topic_at_its_rate_and_sends_the_newest(live: _Harness) -> None:
+    """A topic published far faster than ``max_rate_hz`` (a lockstep graph at many times real
+    time): the client gets at most that many messages per wall second, in order, and the last one
+    it gets is the last one published (DDS keeps the newest sample; nothing queues up)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from wave_bringup.live_client import Decoder, LiveClient
+    from wavecomp_common.contract import DATA_QOS
+
+    rate = live.call(lambda: live.node.cfg.max_rate_hz)
+    pub = live.pub_node.create_publisher(PoseStamped, '/deck/pose_true', DATA_QOS)
+    client = LiveClient(live.node.url)
+    client.subscribe(['/deck/pose_true'])
+    assert live.wait_for(lambda: pub.get_subscription_count() == 1)
+    n, t0 = 0, time.monotonic()
+    while time.monotonic() - t0 < 1.0:  # ~2000 messages/s for 1 s
+        n += 1
+        m = PoseStamped()
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(n * 1_000_000, 10**9)
+        m.pose.orientation.w = 1.0
+        pub.publish(m)
+        time.sleep(0.0005)
+    wall = time.monotonic() - t0
+    got = list(client.messages(0.5))
+    client.close()
+    stamps = [g.log_time_ns for g in got]
+    assert n > 5 * rate * wall  # the publisher was much faster than the sampling
+    assert 0.3 * rate * wall <= len(got) <= rate * (wall + 0.5) + 2, (len(got), rate, wall)
+    assert stamps == sorted(set(stamps))
+    assert Decoder().decode(got[-1]).header.stamp.nanosec == (n * 1_000_000) % 10**9
+    assert live.call(lambda: live.node.sent['/deck/pose_true']) == len(got)
+
+
 def test_node_rejects_bad_input_counts_it_and_goes_on(live: _Harness) -> None:
     from geometry_msgs.msg import PoseStamped
 
-    def msg(sec: int) -> bytes:
+    def msg(sec: int, nanosec: int = 0) -> bytes:
         m = PoseStamped()
-        m.header.stamp.sec, m.pose.orientation.w = sec, 1.0
+        m.header.stamp.sec, m.header.stamp.nanosec, m.pose.orientation.w = sec, nanosec, 1.0
         return serialize_message(m)
 
     node = live.node
     live.call(node.on_message, '/platform/pose', msg(5))
-    live.call(node.on_message, '/platform/pose', msg(4))  # older than the last: not forwarded
+    live.call(node.on_message, '/platform/pose', msg(4, 700_000_000))  # reordered: dropped
+    live.call(node.on_message, '/platform/pose', msg(4, 500_000_000))  # 0.5 s back: dropped
     live.call(node.on_message, '/platform/pose', b'\x07garbage')
     nan = PoseStamped()
     nan.header.stamp.sec, nan.pose.position.z = 6, float('nan')
     live.call(node.on_message, '/deck/pose_true', serialize_message(nan))
     live.call(node.scene_input)
     counts = live.call(lambda: dict(node.rejections.counts))
-    assert counts == {'out_of_order': 1, 'undecodable': 1, 'non_finite': 1}
+    assert counts == {'out_of_order': 2, 'undecodable': 1, 'non_finite': 1}
     values = live.call(node.status_values)
-    assert values['rejected_out_of_order'] == 1 and values['rejected_non_finite'] == 1
+    assert values['rejected_out_of_order'] == 2 and values['rejected_non_finite'] == 1
     assert live.call(lambda: node.newest_stamp_ns) == 6 * 10**9
+    # time that goes back by more than TIME_RESET_NS (a replay's next --loop pass): a restart
+    live.call(node.on_message, '/platform/pose', msg(1))
+    assert live.call(lambda: (node.time_resets, node.newest_stamp_ns)) == (1, 10**9)
+    assert live.call(lambda: node.rejections.counts['out_of_order']) == 2
 
 
 def test_node_scene_follows_the_poses_it_is_fed(live: _Harness) -> None:

@@ -329,6 +329,11 @@ def _delegate(module: str, func: str, argv: list[str]) -> int:
 
 
 DELEGATED = {
+    'bench-live': (
+        'wave_bringup.bench_live',
+        'main',
+        'what the live view (--live) costs a lockstep run: real-time factor and its CPU',
+    ),
     'predict-eval': (
         'wave_bringup.offline',
         'predict_eval_main',

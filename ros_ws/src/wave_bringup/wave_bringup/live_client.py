@@ -13,8 +13,10 @@ from __future__ import annotations
 import argparse
 import base64
 import json
+import signal
 import struct
 import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -119,12 +121,13 @@ class LiveClient:
             subs.append({'id': sub_id, 'channelId': ch.id})
         self._ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
 
-    def messages(self, duration_s: float) -> Iterator[Message]:
-        """Messages of the subscribed channels for ``duration_s`` of wall time."""
+    def messages(self, duration_s: float, stop: threading.Event | None = None) -> Iterator[Message]:
+        """Messages of the subscribed channels for ``duration_s`` of wall time (or until
+        ``stop`` is set, or the server closes the connection)."""
         import websocket  # lazy: as __init__
 
         end = time.monotonic() + duration_s
-        while time.monotonic() < end:
+        while time.monotonic() < end and not (stop is not None and stop.is_set()):
             while self._pending:
                 yield self._pending.pop(0)
             self._ws.settimeout(max(0.01, min(0.5, end - time.monotonic())))
@@ -208,6 +211,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     p.add_argument('url', help='e.g. ws://127.0.0.1:8765')
     p.add_argument('topics', nargs='*', help='topics to subscribe to (none: list the channels)')
+    p.add_argument('--all', action='store_true', help='subscribe to every advertised channel')
+    p.add_argument(
+        '--count',
+        action='store_true',
+        help='print one line at the end (messages and bytes received) instead of each message',
+    )
     p.add_argument('--seconds', type=float, default=5.0, help='how long to listen (default 5)')
     args = p.parse_args(argv)
     try:
@@ -215,20 +224,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (OSError, ValueError, LiveClientError) as exc:
         print(f'live_client: cannot connect to {args.url}: {exc}', file=sys.stderr)
         return 2
+    topics = client.topics() if args.all else args.topics
+    stopped = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stopped.set())
     with client:
-        for ch in sorted(client.channels.values(), key=lambda c: c.topic):
-            print(f'{ch.topic}  [{ch.schema_name}, {ch.encoding}]')
-        if not args.topics:
+        if not args.count:
+            for ch in sorted(client.channels.values(), key=lambda c: c.topic):
+                print(f'{ch.topic}  [{ch.schema_name}, {ch.encoding}]')
+        if not topics:
             return 0
         try:
-            client.subscribe(args.topics)
+            client.subscribe(topics)
         except LiveClientError as exc:
             print(f'live_client: {exc}', file=sys.stderr)
             return 2
         decoder = Decoder()
-        for m in client.messages(args.seconds):
-            value = decoder.decode(m)
-            print(f'{m.log_time_ns / 1e9:12.3f} s  {m.channel.topic}  {type(value).__name__}')
+        n = size = 0
+        t0 = time.monotonic()
+        for m in client.messages(args.seconds, stop=stopped):
+            n, size = n + 1, size + len(m.data)
+            if not args.count:
+                value = decoder.decode(m)
+                print(f'{m.log_time_ns / 1e9:12.3f} s  {m.channel.topic}  {type(value).__name__}')
+        if args.count:
+            wall = time.monotonic() - t0
+            print(
+                f'{n} messages, {size / 1e6:.1f} MB in {wall:.1f} s ({n / max(wall, 1e-9):.0f}/s)'
+            )
     return 0
 
 

@@ -13,12 +13,17 @@ It never changes the run:
   creates the subscription of each channel some client has subscribed to (the four scene inputs
   when the scene or the transforms are watched) and destroys the ones nobody watches, so with no
   client connected it takes no message at all;
-* its subscriptions are best-effort, keep-last 1, raw (the CDR bytes go to the client as they
-  came, never deserialized; the scene's four inputs are decoded at the scene rate only): a slow
-  live view loses samples, it never holds a writer back;
-* it sends at most ``max_rate_hz`` messages per channel and ``scene_rate_hz`` scenes per second
-  of wall time (:class:`wave_bringup.live_view.Throttle`), and the SDK keeps at most
-  ``backlog_messages`` per client (the oldest dropped when a client is slow).
+* it **samples** rather than receives: its subscriptions live on a second node that no executor
+  spins (``live_view_sampler``), best-effort, raw, keep-last 1 on the data topics, so DDS keeps
+  only the newest sample of each and no Python callback runs per message; every
+  ``1 / max_rate_hz`` of wall time the view takes what is there (the newest data sample; every
+  queued /diagnostics and /deck/filter_delay message, depth :data:`STATUS_DEPTH`) and sends it.
+  A lockstep graph at many times real time thus costs it ``max_rate_hz`` takes per channel per
+  wall second, whatever the sim rate; a slow live view loses samples, it never holds a writer
+  back. The CDR bytes go to the client as they came (never deserialized; the scene's inputs are
+  decoded at ``scene_rate_hz`` only);
+* the SDK keeps at most ``backlog_messages`` per client (the oldest dropped when a client is
+  slow).
 
 Parameters (LiveConfig): ``host`` (loopback by default), ``port`` (0: any free port),
 ``port_file`` (a JSON file written once the server listens: ``{"url", "host", "port"}``),
@@ -27,7 +32,9 @@ Parameters (LiveConfig): ``host`` (loopback by default), ``port`` (0: any free p
 
 Rejected inputs (counted on /diagnostics as ``rejected_<reason>``, logged, never a crash):
 ``undecodable`` (no CDR time stamp, or a scene input that does not deserialize), ``out_of_order``
-(a stamp older than the topic's last one: not forwarded), ``non_finite`` (a scene pose with NaN).
+(a stamp less than :data:`TIME_RESET_NS` older than the topic's last one: not forwarded),
+``non_finite`` (a scene pose with NaN). Time that goes back further (``replay --loop``) starts
+a new session: the clients are told to drop what they have (``time_resets``).
 """
 
 from __future__ import annotations
@@ -61,7 +68,6 @@ from wave_bringup.live_view import (
     PoseSample,
     SceneGeometry,
     SceneInput,
-    Throttle,
     cdr_stamp_ns,
     frame_transforms,
     scene_update,
@@ -76,6 +82,9 @@ NODE_NAME = 'live_view'
 #: Foxglove's default WebSocket port (foxglove_bridge's too)
 DEFAULT_PORT = 8765
 LOOPBACK = '127.0.0.1'
+#: a stamp this far behind its topic's last one is time starting over (a replay's next --loop
+#: pass), not a reordered message [ns]
+TIME_RESET_NS = 1_000_000_000
 
 
 @dataclass(frozen=True)
@@ -86,7 +95,11 @@ class LiveConfig:
     port: int = param(DEFAULT_PORT, 0, 65535, '', 'WebSocket port (0: any free port)')
     port_file: str = param('', doc='JSON file written once listening: {"url", "host", "port"}')
     max_rate_hz: float = param(
-        60.0, 1.0, 10_000.0, 'Hz', 'at most this many messages per channel per wall second'
+        60.0,
+        1.0,
+        1000.0,
+        'Hz',
+        'wall rate of sampling every watched data topic (its newest sample)',
     )
     scene_rate_hz: float = param(30.0, 1.0, 120.0, 'Hz', 'scene and transform updates per wall s')
     backlog_messages: int = param(
@@ -103,20 +116,30 @@ class LiveConfig:
             raise ConfigError('host: expected an address to listen on, e.g. 127.0.0.1')
 
 
-#: best-effort keep-last 1: a slow live view drops, it never holds a reliable writer back
+#: best-effort keep-last 1: DDS keeps the newest sample only; a slow live view never holds a
+#: reliable writer back
 LIVE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: /deck/filter_delay is latched (transient local): ask for the last announcement too
+#: queue depth of the status topics, whose every message counts (one per node per period)
+STATUS_DEPTH = 100
+STATUS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=STATUS_DEPTH,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+#: /deck/filter_delay is latched (transient local): the announcements made before, too
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=STATUS_DEPTH,
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+QOS_OF = {'/diagnostics': STATUS_QOS, '/deck/filter_delay': LATCHED_QOS}
 
 
 class _Watchers:
@@ -185,14 +208,21 @@ class LiveViewNode(Node):
         self.url = f'ws://{self.cfg.host}:{self.port}'
         if self.cfg.port_file:
             self._write_port_file(Path(self.cfg.port_file))
-        self._throttles = {t: Throttle(self.cfg.max_rate_hz) for t in LIVE_TOPICS}
-        self._scene_throttle = Throttle(self.cfg.scene_rate_hz)
+        self.sent: dict[str, int] = dict.fromkeys(LIVE_TOPICS, 0)
+        #: holds the subscriptions; never spun (the view takes from them at its own rate)
+        self._sampler = Node(
+            f'{NODE_NAME}_sampler',
+            context=self.context,
+            enable_rosout=False,
+            start_parameter_services=False,
+        )
         self._subs: dict[str, Any] = {}
         self._last_stamp: dict[str, int] = {}
         self._latest: dict[str, bytes] = {}
         self._scene_dirty = False
         self._scene_input = SceneInput()
         self.scene_updates = 0
+        self.time_resets = 0
         self.newest_stamp_ns = 0
         self._closed = False
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -200,6 +230,7 @@ class LiveViewNode(Node):
         self._poll_timer = self.create_timer(
             self.cfg.poll_period_s, self.sync_subscriptions, clock=wall
         )
+        self._sample_timer = self.create_timer(1.0 / self.cfg.max_rate_hz, self.sample, clock=wall)
         self._scene_timer = self.create_timer(
             1.0 / self.cfg.scene_rate_hz, self.publish_scene, clock=wall
         )
@@ -232,15 +263,29 @@ class LiveViewNode(Node):
             return
         want = self.watched_topics()
         for topic in sorted(set(self._subs) - want):
-            self.destroy_subscription(self._subs.pop(topic))
+            self._sampler.destroy_subscription(self._subs.pop(topic))
             self._latest.pop(topic, None)
         for topic in sorted(want - set(self._subs)):
-            type_name = LIVE_TOPICS[topic]
-            qos = LATCHED_QOS if topic == '/deck/filter_delay' else LIVE_QOS
-            cb = lambda data, t=topic: self.on_message(t, data)  # noqa: E731
-            self._subs[topic] = self.create_subscription(
-                message_class(type_name), topic, cb, qos, raw=True
+            self._subs[topic] = self._sampler.create_subscription(
+                message_class(LIVE_TOPICS[topic]),
+                topic,
+                _never_called,
+                QOS_OF.get(topic, LIVE_QOS),
+                raw=True,
             )
+
+    def sample(self) -> None:
+        """Take what each subscription holds (the newest data sample; every queued status
+        message) and hand it to :meth:`on_message`."""
+        if self._closed:
+            return
+        for topic, sub in self._subs.items():
+            for _ in range(STATUS_DEPTH):
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, True)
+                if taken is None:
+                    break
+                self.on_message(topic, taken[0])
 
     @property
     def subscribed_topics(self) -> tuple[str, ...]:
@@ -249,23 +294,39 @@ class LiveViewNode(Node):
     # ---- forwarding ---------------------------------------------------------------------------
 
     def on_message(self, topic: str, data: bytes) -> None:
-        """One raw message: to its channel (throttled) and, if a scene input, kept for the scene."""
+        """One raw message: to its channel if watched and, if a scene input, kept for the scene."""
         stamp = cdr_stamp_ns(data)
         if stamp is None:
             self.rejections.reject('undecodable', f'{topic}: no CDR time stamp')
             return
         last = self._last_stamp.get(topic)
         if last is not None and stamp < last:
-            self.rejections.reject('out_of_order', f'{topic}: stamp {stamp} ns < last {last} ns')
-            return
+            if last - stamp < TIME_RESET_NS:
+                self.rejections.reject(
+                    'out_of_order', f'{topic}: stamp {stamp} ns < last {last} ns'
+                )
+                return
+            # time went back by more than a step: a replay's next --loop pass, or a new run on
+            # this domain. Start over, and tell the clients to drop what they have (new session)
+            self.time_resets += 1
+            self._last_stamp.clear()
+            self._latest.clear()
+            self._scene_input = SceneInput()
+            self.newest_stamp_ns = 0
+            self.server.clear_session()
+            self.get_logger().info(
+                f'{topic}: time went back from {last / 1e9:.3f} s to {stamp / 1e9:.3f} s: '
+                'a new session for the clients'
+            )
         self._last_stamp[topic] = stamp
         self.newest_stamp_ns = max(self.newest_stamp_ns, stamp)
         if topic in SCENE_INPUTS:
             self._latest[topic] = data
             self._scene_dirty = True
         channel = self._channels[topic]
-        if channel.has_sinks() and self._throttles[topic].due(time.monotonic()):
+        if channel.has_sinks():
             channel.log(data, log_time=stamp)
+            self.sent[topic] += 1
 
     # ---- the scene ----------------------------------------------------------------------------
 
@@ -318,8 +379,6 @@ class LiveViewNode(Node):
         tf_watched = self._tf_channel.has_sinks()
         if not (scene_watched or tf_watched):
             return
-        if not self._scene_throttle.due(time.monotonic()):
-            return
         self._scene_dirty = False
         inp = self.scene_input()
         if inp.stamp_ns == 0 and inp.deck is None and inp.platform is None:
@@ -340,11 +399,9 @@ class LiveViewNode(Node):
             'client_subscriptions': self._watchers.total(),
             'subscribed_topics': len(self._subs),
             'scene_updates': self.scene_updates,
+            'time_resets': self.time_resets,
         }
-        for topic, th in self._throttles.items():
-            if th.sent or th.dropped:
-                values[f'sent.{topic}'] = th.sent
-                values[f'throttled.{topic}'] = th.dropped
+        values.update({f'sent.{t}': n for t, n in self.sent.items() if n})
         values.update(self.rejections.diagnostic_values())
         return values
 
@@ -366,24 +423,11 @@ class LiveViewNode(Node):
             return
         self._closed = True
         self.server.stop()
+        self._sampler.destroy_node()
 
 
-def geometry_of_run(bag: str | os.PathLike[str]) -> dict[str, Any]:
-    """``geometry.*`` parameters from the ``config.yaml`` of the run a bag belongs to (the bag's
-    directory, or the directory of an .mcap file); empty (the default geometry) without one."""
-    import yaml  # lazy: only for a replay
-
-    path = Path(bag)
-    run_dir = path if path.is_dir() else path.parent
-    try:
-        data = yaml.safe_load((run_dir / 'config.yaml').read_text()) or {}
-    except (OSError, yaml.YAMLError):
-        return {}
-    geom = data.get('geometry') if isinstance(data, dict) else None
-    if not isinstance(geom, dict):
-        return {}
-    known = set(StewartGeometry.__dataclass_fields__)
-    return {f'geometry.{k}': v for k, v in geom.items() if k in known}
+def _never_called(_msg: Any) -> None:
+    """The sampler's subscriptions are taken from, never spun."""
 
 
 class LiveProcess:

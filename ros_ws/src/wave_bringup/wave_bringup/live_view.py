@@ -13,7 +13,6 @@ What a Foxglove (or Lichtblick) client gets from ``wavecomp run --live``:
 
 Every message is logged at its own sim-time stamp (:func:`cdr_stamp_ns`: the first field of every
 contract type is a ``builtin_interfaces/Time``), so the client's timeline is the run's sim time.
-:class:`Throttle` bounds the rate per channel in wall time.
 
 ``python -m wave_bringup.live_view layout`` prints the Foxglove layout of docs/foxglove/.
 """
@@ -22,15 +21,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
 import struct
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 from scipy.spatial.transform import Rotation
 
+from stewart_controller.geometry import StewartGeometry
 from wave_bringup.bag.samples import CONTRACT_TOPICS
 
 #: every topic of the contract (DESIGN.md §4) with its type: the live view's channels
@@ -83,32 +86,6 @@ def cdr_stamp_ns(data: bytes) -> int | None:
     if nsec >= 1_000_000_000:
         return None
     return sec * 1_000_000_000 + nsec
-
-
-class Throttle:
-    """At most ``rate_hz`` messages per second of wall time on one channel (the rest dropped).
-
-    ``due(now_s)`` is True when at least ``1 / rate_hz`` has passed since the last message let
-    through; ``sent`` and ``dropped`` count both outcomes.
-    """
-
-    def __init__(self, rate_hz: float) -> None:
-        if not (math.isfinite(rate_hz) and rate_hz > 0.0):
-            raise LiveViewError(f'rate_hz: expected a positive rate, got {rate_hz!r}')
-        self.period_s = 1.0 / rate_hz
-        self._next = -math.inf
-        self.sent = 0
-        self.dropped = 0
-
-    def due(self, now_s: float) -> bool:
-        if now_s < self._next:
-            self.dropped += 1
-            return False
-        # keep the phase when on time; after a gap restart it (no burst to catch up)
-        late = now_s - self._next
-        self._next = self._next + self.period_s if late < self.period_s else now_s + self.period_s
-        self.sent += 1
-        return True
 
 
 # ---- the legs -------------------------------------------------------------------------------
@@ -174,8 +151,8 @@ class PoseSample:
 
 @dataclass(frozen=True)
 class SceneGeometry:
-    """What the scene draws, from the Stewart geometry (wave_bringup passes StewartGeometry's
-    numbers): joint centres in their frames (6, 3) [m], the pad, and the legs' limits."""
+    """What the scene draws, from the Stewart geometry: joint centres in their frames (6, 3)
+    [m], the pad, and the legs' limits."""
 
     base_points: np.ndarray
     top_points: np.ndarray
@@ -186,16 +163,15 @@ class SceneGeometry:
     leg_speed_max_mps: float
 
     @classmethod
-    def from_stewart(cls, geom: object) -> SceneGeometry:
-        g = geom  # stewart_controller.geometry.StewartGeometry (duck-typed: no import cycle)
+    def from_stewart(cls, g: StewartGeometry) -> SceneGeometry:
         return cls(
-            base_points=np.asarray(g.base_points()),  # type: ignore[attr-defined]
-            top_points=np.asarray(g.top_points()),  # type: ignore[attr-defined]
-            pad_size_m=float(g.pad_size_m),  # type: ignore[attr-defined]
-            pad_thickness_m=float(g.pad_thickness_m),  # type: ignore[attr-defined]
-            leg_min_m=float(g.leg_min_m),  # type: ignore[attr-defined]
-            leg_max_m=float(g.leg_max_m),  # type: ignore[attr-defined]
-            leg_speed_max_mps=float(g.leg_speed_max_mps),  # type: ignore[attr-defined]
+            base_points=np.asarray(g.base_points()),
+            top_points=np.asarray(g.top_points()),
+            pad_size_m=float(g.pad_size_m),
+            pad_thickness_m=float(g.pad_thickness_m),
+            leg_min_m=float(g.leg_min_m),
+            leg_max_m=float(g.leg_max_m),
+            leg_speed_max_mps=float(g.leg_speed_max_mps),
         )
 
     @property
@@ -483,14 +459,173 @@ def layout_json() -> str:
     return json.dumps(json.loads(layout().to_json()), indent=2) + '\n'  # type: ignore[attr-defined]
 
 
+def geometry_of_run(bag: str | os.PathLike[str]) -> dict[str, Any]:
+    """``geometry.*`` parameters from the ``config.yaml`` of the run a bag belongs to (the bag's
+    directory, or the directory of an .mcap file); empty (the default geometry) without one."""
+    path = Path(bag)
+    run_dir = path if path.is_dir() else path.parent
+    try:
+        data = yaml.safe_load((run_dir / 'config.yaml').read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        return {}
+    geom = data.get('geometry') if isinstance(data, dict) else None
+    if not isinstance(geom, dict):
+        return {}
+    known = set(StewartGeometry.__dataclass_fields__)
+    return {f'geometry.{k}': v for k, v in geom.items() if k in known}
+
+
+# ---- a picture of the scene ------------------------------------------------------------------
+
+
+def decode_protobuf(msg: object) -> object:
+    """A foxglove SDK message (SceneUpdate, FrameTransforms) decoded through the protobuf schema
+    it advertises, as a Foxglove client decodes it (google.protobuf message)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool  # lazy: pictures and tests only
+    from google.protobuf.message_factory import GetMessageClass  # lazy: as above
+
+    schema = type(msg).get_schema()  # type: ignore[attr-defined]
+    pool = descriptor_pool.DescriptorPool()
+    for fd in descriptor_pb2.FileDescriptorSet.FromString(schema.data).file:
+        pool.Add(fd)
+    out = GetMessageClass(pool.FindMessageTypeByName(schema.name))()
+    out.ParseFromString(msg.encode())  # type: ignore[attr-defined]
+    return out
+
+
+def scene_input_from_bag(bag: str, at_s: float) -> SceneInput:
+    """The scene's inputs at ``at_s`` seconds after the bag's first message (the newest sample
+    of each input at or before it)."""
+    from rclpy.serialization import deserialize_message  # lazy: pictures only
+
+    from wave_bringup.bag.msgdefs import message_class  # lazy: as above
+    from wave_bringup.bag.reader import bag_info, read_messages  # lazy: as above
+
+    info = bag_info(bag)
+    end = info.start_ns + int(round(at_s * 1e9))
+    latest: dict[str, bytes] = {}
+    for m in read_messages(bag, topics=list(SCENE_INPUTS), start_ns=info.start_ns):
+        if m.log_time > end:
+            break
+        latest[m.topic] = m.data
+    missing = sorted(set(SCENE_INPUTS) - set(latest))
+    if missing:
+        raise LiveViewError(f'{bag}: nothing on {", ".join(missing)} by {at_s:g} s')
+    msgs = {t: deserialize_message(d, message_class(LIVE_TOPICS[t])) for t, d in latest.items()}
+
+    def pose(ps: Any) -> PoseSample:
+        p, o = ps.pose.position, ps.pose.orientation
+        stamp = ps.header.stamp.sec * 1_000_000_000 + ps.header.stamp.nanosec
+        return PoseSample((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), stamp)
+
+    js = msgs['/stewart/joint_states']
+    return SceneInput(
+        deck=pose(msgs['/deck/pose_true']),
+        platform=pose(msgs['/platform/pose']),
+        leg_lengths_m=tuple(js.position),
+        leg_velocities_mps=tuple(js.velocity),
+        predicted=tuple(pose(ps) for ps in msgs['/deck/pose_predicted'].poses),
+    )
+
+
+def render_scene(scene_pb: Any, tf_pb: Any, path: Path, title: str = '') -> None:
+    """Draw a decoded SceneUpdate (cubes, lines, spheres; each entity in its frame, placed with
+    the decoded FrameTransforms) in 3D with matplotlib, to ``path`` (PNG)."""
+    import matplotlib  # lazy: pictures only
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # lazy: as above
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # lazy: as above
+
+    frames = {FRAME_WORLD: (np.zeros(3), Rotation.identity())}
+    for t in tf_pb.transforms:
+        q = t.rotation
+        frames[t.child_frame_id] = (
+            np.array([t.translation.x, t.translation.y, t.translation.z]),
+            Rotation.from_quat([q.x, q.y, q.z, q.w]),
+        )
+
+    def to_world(frame: str, pose: Any, pts: np.ndarray) -> np.ndarray:
+        o, p = pose.orientation, pose.position
+        q = [o.x, o.y, o.z, o.w] if (o.x, o.y, o.z, o.w) != (0, 0, 0, 0) else [0, 0, 0, 1]
+        local = Rotation.from_quat(q).apply(pts) + [p.x, p.y, p.z]
+        origin, rot = frames[frame]
+        return rot.apply(local) + origin
+
+    fig = plt.figure(figsize=(8, 6.5))
+    ax = fig.add_subplot(projection='3d')
+    corners = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)])
+    faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
+    for e in scene_pb.entities:
+        for c in e.cubes:
+            size = np.array([c.size.x, c.size.y, c.size.z])
+            w = to_world(e.frame_id, c.pose, corners * size)
+            # see-through plates (matplotlib sorts depth per polygon): the legs stay visible
+            poly = Poly3DCollection([w[f] for f in faces], alpha=min(0.45, c.color.a))
+            poly.set_facecolor((c.color.r, c.color.g, c.color.b))
+            poly.set_edgecolor((c.color.r * 0.6, c.color.g * 0.6, c.color.b * 0.6, 0.8))
+            ax.add_collection3d(poly)
+        for line in e.lines:
+            pts = np.array([[p.x, p.y, p.z] for p in line.points])
+            pts = to_world(e.frame_id, line.pose, pts)
+            if line.type == 2:  # LINE_LIST: point pairs, a colour per point
+                for k in range(0, len(pts) - 1, 2):
+                    col = line.colors[k] if len(line.colors) > k else line.color
+                    ax.plot(*pts[k : k + 2].T, color=(col.r, col.g, col.b), linewidth=4)
+            else:
+                col = line.color
+                ax.plot(*pts.T, color=(col.r, col.g, col.b), linewidth=2)
+        for sph in e.spheres:
+            w = to_world(e.frame_id, sph.pose, np.zeros((1, 3)))
+            ax.scatter(*w.T, color=(sph.color.r, sph.color.g, sph.color.b), s=12)
+    ax.set_xlim(-4, 4)
+    ax.set_ylim(-4, 4)
+    ax.set_zlim(-1.5, 4.5)
+    ax.set_box_aspect((8, 8, 6))
+    ax.set_xlabel('x [m]')
+    ax.set_ylabel('y [m]')
+    ax.set_zlabel('z [m]')
+    ax.view_init(elev=8, azim=-60)
+    if title:
+        ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog='python -m wave_bringup.live_view',
-        description='Print the Foxglove layout of the live view (docs/foxglove/wavecomp_live.json).',
+        description='The live view\'s layout and pictures. `layout` prints the Foxglove layout '
+        '(docs/foxglove/wavecomp_live.json); `picture BAG` draws the 3D scene the live view would '
+        'stream at --at S of a recorded run (from the decoded SceneUpdate, with matplotlib).',
     )
-    p.add_argument('what', choices=('layout',), help='what to print')
-    p.parse_args(argv)
-    sys.stdout.write(layout_json())
+    sub = p.add_subparsers(dest='what', required=True)
+    sub.add_parser('layout', help='print the Foxglove layout (JSON)')
+    pic = sub.add_parser('picture', help='draw the scene of a recorded run at one moment')
+    pic.add_argument('bag', help='a run directory (bag and config.yaml)')
+    pic.add_argument('--at', type=float, default=30.0, help='seconds after the start (default 30)')
+    pic.add_argument('--out', type=Path, default=Path('scene.png'), help='PNG to write')
+    args = p.parse_args(argv)
+    if args.what == 'layout':
+        sys.stdout.write(layout_json())
+        return 0
+
+    geometry = {k.removeprefix('geometry.'): v for k, v in geometry_of_run(args.bag).items()}
+    scene = SceneGeometry.from_stewart(StewartGeometry(**geometry))
+    try:
+        inp = scene_input_from_bag(args.bag, args.at)
+    except (LiveViewError, ValueError) as exc:
+        print(f'live_view picture: {exc}', file=sys.stderr)
+        return 2
+    tf = frame_transforms(inp)
+    render_scene(
+        decode_protobuf(scene_update(scene, inp)),
+        decode_protobuf(tf),
+        args.out,
+        f'{SCENE_TOPIC} at t = {inp.stamp_ns / 1e9:.2f} s (legs: green mid-stroke, red at a limit)',
+    )
+    print(f'wrote {args.out}')
     return 0
 
 

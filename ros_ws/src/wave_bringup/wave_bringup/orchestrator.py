@@ -468,13 +468,13 @@ class Orchestrator:
             return
         url = self.live_address['url']
         self.result['live_url'] = url
-        if self.progress:
-            print(
-                f'wavecomp: live view on {url}: in Foxglove or Lichtblick, Open connection -> '
-                f'Foxglove WebSocket -> {url} (layout: docs/foxglove/wavecomp_live.json)',
-                file=sys.stderr,
-                flush=True,
-            )
+        # asked for with --live: said even without a progress bar
+        print(
+            f'wavecomp: live view on {url}: in Foxglove or Lichtblick, Open connection -> '
+            f'Foxglove WebSocket -> {url} (layout: docs/foxglove/wavecomp_live.json)',
+            file=sys.stderr,
+            flush=True,
+        )
 
     def _restart(self, role: str, p: NodeProcess, code: int, sim_time_s: float) -> bool:
         """Restart a dead node if the config allows it (counted in result['restarts'])."""

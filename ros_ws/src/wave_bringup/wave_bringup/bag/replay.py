@@ -415,7 +415,8 @@ def _start_live(args: argparse.Namespace) -> Any:
     on stderr)."""
     import tempfile  # lazy: only with --live
 
-    from wave_bringup.live_node import LiveProcess, geometry_of_run  # lazy: rclpy, SDK
+    from wave_bringup.live_node import LiveProcess  # lazy: rclpy, SDK
+    from wave_bringup.live_view import geometry_of_run  # lazy: as above
     from wavecomp_common.config import ConfigError  # lazy: as above
 
     env = {'ROS_DOMAIN_ID': str(args.domain_id)} if args.domain_id is not None else {}
