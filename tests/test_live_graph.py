@@ -50,6 +50,27 @@ def _watch(run_dir: Path, out: dict[str, Any], done: threading.Event) -> None:
         out['error'] = repr(exc)
 
 
+def _kill_live(run_dir: Path, out: dict[str, Any], done: threading.Event) -> None:
+    """SIGKILL the run's live view (found by its params file's path) 1 s into the run: after
+    tick 0, once the orchestrator follows the run (it has written its first usage.csv row)."""
+    import os
+    import signal
+
+    while not (run_dir / 'usage.csv').exists() and not done.is_set():
+        time.sleep(0.05)
+    if done.wait(1.0):
+        return
+    for proc in Path('/proc').iterdir():
+        try:
+            cmd = (proc / 'cmdline').read_bytes().decode(errors='replace')
+        except OSError:
+            continue
+        if 'wave_bringup.live_node' in cmd and str(run_dir) in cmd:  # its params file
+            out['pid'] = int(proc.name)
+            os.kill(out['pid'], signal.SIGKILL)
+            return
+
+
 def test_live_view_streams_the_run_and_changes_nothing(tmp_path: Path) -> None:
     cfg = load_config(
         overrides={'run': {'duration_s': DURATION_S, 'warmup_s': 2.0, 'seed': 7, 'report': False}}
@@ -67,6 +88,8 @@ def test_live_view_streams_the_run_and_changes_nothing(tmp_path: Path) -> None:
         watcher.join(10.0)
     assert m_live['exit_code'] == 0, m_live.get('error')
     assert m_live['exit_codes'].get('live_view') == 0, m_live['exit_codes']
+    saved = json.loads((tmp_path / 'live' / 'metrics.json').read_text())
+    assert saved['live_url'].startswith('ws://127.0.0.1:') and 'live_view_died' not in saved
     assert 'error' not in seen, seen.get('error')
     msgs = seen['messages']
     decoder = Decoder()
@@ -102,10 +125,24 @@ def test_replay_live_serves_a_recorded_run_and_its_picture(tmp_path: Path) -> No
     from wavecomp_common.domain import lease_domain
 
     cfg = load_config(
-        overrides={'run': {'duration_s': 6.0, 'warmup_s': 1.0, 'seed': 3, 'report': False}}
+        overrides={'run': {'duration_s': 8.0, 'warmup_s': 1.0, 'seed': 3, 'report': False}}
     )
-    m = run_experiment(cfg, tmp_path, run_id='rec', progress=False, quiet=True)
+    killed: dict[str, Any] = {}
+    done = threading.Event()
+    killer = threading.Thread(target=_kill_live, args=(tmp_path / 'rec', killed, done))
+    killer.start()
+    try:  # the recording's own live view is killed mid-run: the run goes on without it
+        m = run_experiment(
+            cfg, tmp_path, run_id='rec', progress=False, quiet=True, live=LiveView(port=0)
+        )
+    finally:
+        done.set()
+        killer.join(10.0)
+    assert 'pid' in killed, killed
     assert m['exit_code'] == 0, m.get('error')
+    saved = json.loads((tmp_path / 'rec' / 'metrics.json').read_text())
+    assert saved['live_view_died']['exit_code'] == -9
+    assert saved['exit_codes']['live_view'] == -9 and saved['exit_codes']['wave_sim'] == 0
     bag = tmp_path / 'rec'
     with lease_domain() as lease:
         proc = subprocess.Popen(

@@ -366,8 +366,10 @@ def test_a_dead_live_view_fails_the_start_but_not_a_running_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """The live view is only a viewer (issue 19): if it dies before tick 0 (a busy port) the run
-    does not start; if it dies during the run, the run goes on without it, said on stderr, its
-    heartbeat no longer expected, and its publishers no longer allowed."""
+    does not start; if it dies during the run, the run goes on without it, said on stderr, and
+    its heartbeat no longer expected (its publishers stay allowed: a killed process's endpoints
+    stay in the DDS graph until its lease expires). One that is stopped or silent is killed."""
+    import os
     import subprocess
     import sys
 
@@ -403,7 +405,33 @@ def test_a_dead_live_view_fails_the_start_but_not_a_running_run(
         err = capsys.readouterr().err
         assert 'the live view died with exit code 2 at t=12.50 s' in err
         assert 'the run goes on without it' in err
+        assert orch.gone_exit_codes == {LIVE_ROLE: 2}
         # the other nodes' heartbeats are all fresh: the dead viewer's silence is not a fault
         now = time.monotonic()
         seen = {s.node_name: (now, 100.0) for s in specs if s.role != LIVE_ROLE}
         orch._check_graph(FakeMonitor(status_seen=seen), 100.0)
+
+    # a live view that is stopped (SIGSTOP) or silent is killed, and the run goes on
+    import signal
+
+    for run_id, how in (('stopped', 'stop'), ('silent', 'silent')):
+        orch = Orchestrator(cfg, tmp_path, run_id=run_id, progress=False, live=live)
+        specs = node_specs(cfg, tmp_path / run_id, run_id, live=live)
+        orch._init_checks(0.0, specs)
+        spec = next(s for s in specs if s.role == LIVE_ROLE)
+        proc = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])
+        log = tmp_path / f'{run_id}_live.log'
+        orch.procs[LIVE_ROLE] = NodeProcess(spec, proc, log, open(log, 'ab'))
+        now = time.monotonic()
+        seen = {s.node_name: (now, 100.0) for s in specs}
+        if how == 'stop':
+            os.kill(proc.pid, signal.SIGSTOP)
+            time.sleep(0.1)
+            orch._stopped_since[LIVE_ROLE] = now - 2.0
+        else:
+            seen[LIVE_ROLE] = (now - 2.0 * cfg.run.heartbeat_timeout_s, 10.0)
+        orch._check_graph(FakeMonitor(status_seen=seen), 100.0)
+        assert LIVE_ROLE not in orch.procs and proc.poll() == -signal.SIGKILL
+        err = capsys.readouterr().err
+        assert 'the run goes on without it' in err and 'killed' in err, err
+        assert orch.result['live_view_died']['exit_code'] == -signal.SIGKILL

@@ -50,6 +50,30 @@ def test_cdr_stamp_refuses_what_is_not_plain_cdr() -> None:
     assert lv.cdr_stamp_ns(bad_nsec) is None
     big_endian = b'\x00\x00\x00\x00' + (7).to_bytes(4, 'big') + (5).to_bytes(4, 'big')
     assert lv.cdr_stamp_ns(big_endian) == 7 * 10**9 + 5
+    before_epoch = b'\x00\x01\x00\x00' + (-3).to_bytes(4, 'little', signed=True) + bytes(4)
+    assert lv.cdr_stamp_ns(before_epoch) is None  # a log time is unsigned
+
+
+def test_live_options_and_addresses() -> None:
+    from wave_bringup.graph import LiveView, live_flag_argv
+    from wave_bringup.live_node import ws_url
+
+    # `replay --live BAG`: the bag is not taken for the port; a port given is kept
+    assert live_flag_argv(['replay', '--live', 'runs/a']) == ['replay', '--live=8765', 'runs/a']
+    assert live_flag_argv(['run', '--live', '0', '--quiet']) == ['run', '--live', '0', '--quiet']
+    assert live_flag_argv(['run', '--live']) == ['run', '--live=8765']
+    assert live_flag_argv(['run', '--live', '--quiet']) == ['run', '--live=8765', '--quiet']
+    assert LiveView.from_args(None, None) is None
+    assert LiveView.from_args(None, '0.0.0.0') == LiveView('0.0.0.0', 8765)  # the host implies it
+    assert LiveView.from_args(0, None) == LiveView('127.0.0.1', 0)
+    with pytest.raises(ValueError, match='--live-host'):
+        LiveView.from_args(None, '')
+    with pytest.raises(ValueError, match=r'--live PORT: expected a port in \[0, 65535\]'):
+        LiveView.from_args(70000, None)
+    assert LiveView('127.0.0.1').warning() == '' and LiveView('::1').warning() == ''
+    assert 'every address of this machine' in LiveView('0.0.0.0').warning()
+    assert 'no authentication' in LiveView('10.0.0.5').warning()
+    assert ws_url('::1', 9) == 'ws://[::1]:9' and ws_url('127.0.0.1', 9) == 'ws://127.0.0.1:9'
 
 
 def test_leg_usage_closed_form_cases() -> None:
@@ -319,6 +343,15 @@ def test_node_rejects_bad_input_counts_it_and_goes_on(live: _Harness) -> None:
     live.call(node.on_message, '/platform/pose', msg(1))
     assert live.call(lambda: (node.time_resets, node.newest_stamp_ns)) == (1, 10**9)
     assert live.call(lambda: node.rejections.counts['out_of_order']) == 2
+    # /diagnostics: one status per node, each on its own clock: never judged for order
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    for sec in (9, 3, 7):
+        arr = DiagnosticArray()
+        arr.header.stamp.sec = sec
+        live.call(node.on_message, '/diagnostics', serialize_message(arr))
+    assert live.call(lambda: node.rejections.counts['out_of_order']) == 2
+    assert live.call(lambda: (node.time_resets, node.newest_stamp_ns)) == (1, 10**9)
 
 
 def test_node_scene_follows_the_poses_it_is_fed(live: _Harness) -> None:
@@ -386,3 +419,26 @@ def test_bad_settings_are_refused_naming_the_field(ros_context: Any) -> None:
             context=ros_context,
             parameter_overrides=[Parameter('port', value=0), Parameter('scene_rate_hz', value=0.0)],
         )
+
+
+def test_node_gets_the_filter_delay_announced_before_it_subscribed(live: _Harness) -> None:
+    """/deck/filter_delay is latched (transient local): a client that starts watching after the
+    filter announced its delay changes still gets them (issue 19 review: a best-effort reader
+    is sent none of the writer's history)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from wave_bringup.live_client import Decoder, LiveClient
+    from wavecomp_common.contract import FILTER_DELAY_QOS
+
+    pub = live.pub_node.create_publisher(DiagnosticArray, '/deck/filter_delay', FILTER_DELAY_QOS)
+    for sec in (1, 2):
+        arr = DiagnosticArray()
+        arr.header.stamp.sec = sec
+        arr.status = [DiagnosticStatus(name=f'announcement {sec}')]
+        pub.publish(arr)
+    client = LiveClient(live.node.url)
+    client.subscribe(['/deck/filter_delay'])
+    got = list(client.messages(1.5))
+    client.close()
+    names = [Decoder().decode(g).status[0].name for g in got]
+    assert names == ['announcement 1', 'announcement 2']

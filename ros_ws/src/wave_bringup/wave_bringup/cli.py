@@ -171,24 +171,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-    live = None
-    if args.live is not None or args.live_host is not None:
-        from wave_bringup.graph import LiveView  # lazy: CLI startup (as the config)
+    from wave_bringup.graph import LiveView  # lazy: CLI startup (as the config)
 
-        try:
-            live = LiveView(
-                host=args.live_host or LiveView.host,
-                port=LiveView.port if args.live is None else args.live,
-            )
-        except ValueError as exc:
-            print(f'wavecomp: {exc}', file=sys.stderr)
-            return 2
-        if live.exposed:
-            print(
-                f'wavecomp: warning: the live view listens on {live.host}: anyone who can reach '
-                'this machine can watch the run (the Foxglove WebSocket has no authentication)',
-                file=sys.stderr,
-            )
+    try:
+        live = LiveView.from_args(args.live, args.live_host)
+    except ValueError as exc:
+        print(f'wavecomp: {exc}', file=sys.stderr)
+        return 2
+    if live is not None and live.warning():
+        print(f'wavecomp: {live.warning()}', file=sys.stderr)
     out = Path(args.out)
     created = [d for d in (out, *out.parents) if not d.exists()]
     if (why := _unwritable(out)) is not None:
@@ -443,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
         '--live-host',
         metavar='HOST',
         help='address the live view listens on (default 127.0.0.1, this machine only; 0.0.0.0 '
-        'exposes it to the network, without authentication)',
+        'exposes it to the network, without authentication); implies --live',
     )
     r.add_argument('--no-record', action='store_true', help='do not record a bag')
     r.add_argument('--no-report', action='store_true', help='do not render the report')
@@ -516,7 +507,9 @@ def _main(argv: list[str] | None = None) -> int:
         module, func, _h = DELEGATED[argv[0]]
         return _delegate(module, func, argv[1:])
     parser = build_parser()
-    args = parser.parse_args(argv)
+    from wave_bringup.graph import live_flag_argv  # lazy: CLI startup (as the config)
+
+    args = parser.parse_args(live_flag_argv(argv))
     if not getattr(args, 'func', None):
         parser.print_help()
         return 1

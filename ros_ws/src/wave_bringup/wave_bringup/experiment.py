@@ -133,6 +133,9 @@ def run_experiment(
         metrics['rogue_publishers'] = orch.result['rogue_publishers']
     if orch.result.get('restarts'):  # nodes that died and were restarted (run.restart_dead_nodes)
         metrics['restarts'] = orch.result['restarts']
+    for key in ('live_url', 'live_view_died'):  # --live: where it listened; if it went away
+        if key in orch.result:
+            metrics[key] = orch.result[key]
     metrics['process_usage'] = res.get('process_usage', {})
     if metrics['exit_code'] != 0:  # the simulator's counters say how far it got, and what it saw
         metrics['sim_stats'] = res.get('sim_stats')

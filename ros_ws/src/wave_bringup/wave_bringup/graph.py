@@ -63,6 +63,38 @@ class LiveView:
         """True if other machines can connect (not a loopback address)."""
         return not (self.host == 'localhost' or self.host.startswith('127.') or self.host == '::1')
 
+    @classmethod
+    def from_args(cls, port: int | None, host: str | None) -> LiveView | None:
+        """``--live [PORT]`` and ``--live-host HOST`` (either one asks for the live view), or
+        None; ValueError naming the bad option."""
+        if port is None and host is None:
+            return None
+        return cls(host=cls.host if host is None else host, port=cls.port if port is None else port)
+
+    def warning(self) -> str:
+        """What to say when listening beyond this machine ('' on loopback)."""
+        if not self.exposed:
+            return ''
+        where = (
+            'on every address of this machine: connect with its name or address'
+            if self.host in ('0.0.0.0', '::')
+            else f'on {self.host}'
+        )
+        return (
+            f'warning: the live view listens {where}; anyone who can reach it can watch the run '
+            '(the Foxglove WebSocket has no authentication)'
+        )
+
+
+def live_flag_argv(argv: list[str], default_port: int = 8765) -> list[str]:
+    """``--live`` without a port before a positional argument (``replay --live BAG``) made
+    ``--live=<default>``, so argparse does not take the positional for the port."""
+    out = list(argv)
+    for i, arg in enumerate(out):
+        if arg == '--live' and (i + 1 == len(out) or not out[i + 1].lstrip('-').isdigit()):
+            out[i] = f'--live={default_port}'
+    return out
+
 
 def live_spec(cfg: ExperimentConfig, live: LiveView, run_dir: Path | None) -> NodeSpec:
     """The live view node of a run: where to listen, and the geometry its scene is drawn with."""

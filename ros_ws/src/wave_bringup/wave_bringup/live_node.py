@@ -31,8 +31,10 @@ Parameters (LiveConfig): ``host`` (loopback by default), ``port`` (0: any free p
 ``diagnostics_period_s``, and the Stewart geometry (``geometry.*``) the scene is drawn with.
 
 Rejected inputs (counted on /diagnostics as ``rejected_<reason>``, logged, never a crash):
-``undecodable`` (no CDR time stamp, or a scene input that does not deserialize), ``out_of_order``
-(a stamp less than :data:`TIME_RESET_NS` older than the topic's last one: not forwarded),
+``undecodable`` (no CDR time stamp, a negative one, or a scene input that does not
+deserialize), ``out_of_order`` (on a data topic, a stamp less than :data:`TIME_RESET_NS` older
+than the topic's last one: not forwarded; the status topics, one status per publisher on its
+own clock, are forwarded as they come),
 ``non_finite`` (a scene pose with NaN). Time that goes back further (``replay --loop``) starts
 a new session: the clients are told to drop what they have (``time_resets``).
 """
@@ -132,14 +134,19 @@ STATUS_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
-#: /deck/filter_delay is latched (transient local): the announcements made before, too
+#: /deck/filter_delay is latched (transient local): the announcements made before, too. Reliable,
+#: because Fast DDS sends a late joiner the writer's history only over a reliable match; a
+#: keep-last reader never holds the writer back (a full history drops its oldest sample)
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=STATUS_DEPTH,
-    reliability=ReliabilityPolicy.BEST_EFFORT,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 QOS_OF = {'/diagnostics': STATUS_QOS, '/deck/filter_delay': LATCHED_QOS}
+#: topics with a status per publisher (each stamped on its own clock): every message is
+#: forwarded, none is judged for its order or taken as the time going back
+STATUS_TOPICS = frozenset(QOS_OF)
 
 
 class _Watchers:
@@ -205,7 +212,7 @@ class LiveViewNode(Node):
                 'port (--live PORT), or 0 for any free port'
             ) from None
         self.port = int(self.server.port)
-        self.url = f'ws://{self.cfg.host}:{self.port}'
+        self.url = ws_url(self.cfg.host, self.port)
         if self.cfg.port_file:
             self._write_port_file(Path(self.cfg.port_file))
         self.sent: dict[str, int] = dict.fromkeys(LIVE_TOPICS, 0)
@@ -299,13 +306,26 @@ class LiveViewNode(Node):
         if stamp is None:
             self.rejections.reject('undecodable', f'{topic}: no CDR time stamp')
             return
+        if topic not in STATUS_TOPICS and not self._in_order(topic, stamp):
+            return
+        if topic in SCENE_INPUTS:
+            self._latest[topic] = data
+            self._scene_dirty = True
+        channel = self._channels[topic]
+        if channel.has_sinks():
+            channel.log(data, log_time=stamp)
+            self.sent[topic] += 1
+
+    def _in_order(self, topic: str, stamp: int) -> bool:
+        """A data topic's stamp against its last one: False (rejected) if it is a little older;
+        a new session if time went back further (a replay's next --loop pass)."""
         last = self._last_stamp.get(topic)
         if last is not None and stamp < last:
             if last - stamp < TIME_RESET_NS:
                 self.rejections.reject(
                     'out_of_order', f'{topic}: stamp {stamp} ns < last {last} ns'
                 )
-                return
+                return False
             # time went back by more than a step: a replay's next --loop pass, or a new run on
             # this domain. Start over, and tell the clients to drop what they have (new session)
             self.time_resets += 1
@@ -320,13 +340,7 @@ class LiveViewNode(Node):
             )
         self._last_stamp[topic] = stamp
         self.newest_stamp_ns = max(self.newest_stamp_ns, stamp)
-        if topic in SCENE_INPUTS:
-            self._latest[topic] = data
-            self._scene_dirty = True
-        channel = self._channels[topic]
-        if channel.has_sinks():
-            channel.log(data, log_time=stamp)
-            self.sent[topic] += 1
+        return True
 
     # ---- the scene ----------------------------------------------------------------------------
 
@@ -426,6 +440,11 @@ class LiveViewNode(Node):
         self._sampler.destroy_node()
 
 
+def ws_url(host: str, port: int) -> str:
+    """``ws://host:port``, an IPv6 address in brackets."""
+    return f'ws://[{host}]:{port}' if ':' in host else f'ws://{host}:{port}'
+
+
 def _never_called(_msg: Any) -> None:
     """The sampler's subscriptions are taken from, never spun."""
 
@@ -441,9 +460,12 @@ class LiveProcess:
         workdir: Path,
         params: dict[str, Any] | None = None,
         env: dict[str, str] | None = None,
+        owns_workdir: bool = False,
     ) -> None:
         import subprocess  # lazy: only for a replay
 
+        self.workdir = workdir
+        self._owns_workdir = owns_workdir  # removed by stop()
         self.port_file = workdir / 'live.json'
         self.log_path = workdir / 'live_view.log'
         args = [sys.executable, '-m', 'wave_bringup.live_node', '--ros-args']
@@ -477,9 +499,11 @@ class LiveProcess:
             if self.proc.poll() is not None:
                 break
             time.sleep(0.05)
-        self.stop()
+        code = self.proc.poll()
+        self._log.flush()
         lines = self.log_path.read_text(errors='replace').strip().splitlines()
-        why = lines[-1] if lines else f'exit code {self.proc.returncode}'
+        self.stop()
+        why = lines[-1] if lines else f'exit code {code}'
         raise ConfigError(f'the live view did not start: {why}')
 
     def stop(self, timeout_s: float = 5.0) -> int | None:
@@ -498,6 +522,10 @@ class LiveProcess:
         if self._lifeline[1] >= 0:
             os.close(self._lifeline[1])
             self._lifeline = (-1, -1)
+        if self._owns_workdir:
+            import shutil  # lazy: as __init__
+
+            shutil.rmtree(self.workdir, ignore_errors=True)
         return self.proc.returncode
 
 

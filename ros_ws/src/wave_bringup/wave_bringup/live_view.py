@@ -73,7 +73,7 @@ def cdr_stamp_ns(data: bytes) -> int | None:
     Every contract type starts with a ``builtin_interfaces/Time`` (``header.stamp``, or
     ``Clock.clock``): in CDR that is the 4-byte encapsulation header (``00 01`` little-endian,
     ``00 00`` big-endian), then ``int32 sec`` and ``uint32 nanosec``. None if ``data`` is too
-    short or not plain CDR.
+    short, not plain CDR, or the time is before the epoch (negative).
     """
     if len(data) < 12 or data[0] != 0:
         return None
@@ -83,7 +83,7 @@ def cdr_stamp_ns(data: bytes) -> int | None:
         sec, nsec = _TIME_BE.unpack_from(data, 4)
     else:
         return None
-    if nsec >= 1_000_000_000:
+    if nsec >= 1_000_000_000 or sec < 0:  # not a time; a log time is unsigned
         return None
     return sec * 1_000_000_000 + nsec
 

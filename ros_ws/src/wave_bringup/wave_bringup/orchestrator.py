@@ -329,6 +329,8 @@ class Orchestrator:
         self.procs: dict[str, NodeProcess] = {}
         #: every node process started in this run, restarts and killed ones included
         self.started_pids: set[int] = set()
+        #: exit codes of nodes the run went on without (a dead live view), by role
+        self.gone_exit_codes: dict[str, int | None] = {}
         #: lifeline guards of the external nodes (wavecomp_common.guard), by role
         self.guards: dict[str, subprocess.Popen[bytes]] = {}
         self.result: dict[str, Any] = {}
@@ -426,7 +428,10 @@ class Orchestrator:
             self.result['sim_time_s'] = monitor.sim_time_s
             monitor.close()
             self.stop()
-        self.result['exit_codes'] = {r: p.returncode for r, p in self.procs.items()}
+        self.result['exit_codes'] = {
+            **self.gone_exit_codes,
+            **{r: p.returncode for r, p in self.procs.items()},
+        }
         return self.result
 
     def _check_alive(self, sim_time_s: float | None = None) -> None:
@@ -444,19 +449,31 @@ class Orchestrator:
                 msg = f'{self.fault}; last log lines ({p.log_path}):\n{p.tail()}'
                 raise OrchestratorError(msg)
 
-    def _live_died(self, p: NodeProcess, code: int, sim_time_s: float) -> None:
-        """The live view died during the run: it is only a viewer, so the run goes on without it
-        (said on stderr and in ``result['live_view_died']``); before tick 0 it fails the start."""
+    def _live_died(
+        self, p: NodeProcess, code: int | None, sim_time_s: float, why: str = ''
+    ) -> None:
+        """The live view died (or was stopped by :meth:`_drop_live`) during the run: it is only a
+        viewer, so the run goes on without it (said on stderr and in ``result['live_view_died']``,
+        its exit code kept); before tick 0 a dead live view fails the start instead."""
         p.log_file.close()
         del self.procs[LIVE_ROLE]
+        self.gone_exit_codes[LIVE_ROLE] = code
         self.result['live_view_died'] = {'exit_code': code, 'sim_time_s': sim_time_s}
+        cause = why or _death_cause(p.tail(5)).lstrip(': ') or f'see {p.log_path}'
         print(
             f'wavecomp: warning: the live view died with exit code {code} at t={sim_time_s:.2f} s '
-            f'({_death_cause(p.tail(5)).lstrip(": ") or "see " + str(p.log_path)}); the run goes '
-            'on without it',
+            f'({cause}); the run goes on without it',
             file=sys.stderr,
             flush=True,
         )
+
+    def _drop_live(self, why: str, sim_time_s: float) -> None:
+        """A live view that is stopped or silent is killed, and the run goes on without it."""
+        p = self.procs[LIVE_ROLE]
+        self._signal(p, signal.SIGKILL, 'SIGKILL')
+        self._wait(p, 3.0)
+        p.returncode = p.proc.poll()
+        self._live_died(p, p.returncode, sim_time_s, f'{why}: killed')
 
     def _read_live_address(self) -> None:
         """Pick up the live view's address (live.json, written once it listens) and say it."""
@@ -586,11 +603,13 @@ class Orchestrator:
         if now < self._next_check:
             return
         self._next_check = now + CHECK_PERIOD_S
-        for role, p in self.procs.items():
+        for role, p in list(self.procs.items()):
             state = _proc_state(p.proc.pid)
             if state in ('T', 't'):
                 since = self._stopped_since.setdefault(role, now)
-                if now - since >= 1.0:
+                if now - since >= 1.0 and role == LIVE_ROLE:
+                    self._drop_live(f'stopped (state {state})', sim_time_s)
+                elif now - since >= 1.0:
                     self._fail(
                         f'node {role} (pid {p.proc.pid}) is stopped (state {state}: SIGSTOP, '
                         'job control or a debugger) and does not answer'
@@ -605,6 +624,9 @@ class Orchestrator:
             if now - seen[0] > self.cfg.run.heartbeat_timeout_s and sim_time_s - seen[
                 1
             ] > 3.0 * max(1.0, period):
+                if spec.role == LIVE_ROLE:
+                    self._drop_live(f'no /diagnostics for {now - seen[0]:.0f} s', sim_time_s)
+                    continue
                 self._fail(
                     f'node {spec.role} does not answer: no /diagnostics for {now - seen[0]:.0f} s '
                     f'of wall time while sim time went from {seen[1]:.1f} to {sim_time_s:.1f} s '
@@ -614,6 +636,7 @@ class Orchestrator:
             restarted = {r['role'] for r in self.result.get('restarts', [])}
             allow_dupes = {s.node_name for s in self._specs if s.role in restarted}
             rogue = monitor.rogue_publishers(
+                # a killed live view's endpoints stay in the graph until its DDS lease expires
                 expected_publishers(self.cfg, live=self.live is not None),
                 allow_dupes,
                 self.started_pids,

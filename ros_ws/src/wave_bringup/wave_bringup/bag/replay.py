@@ -329,11 +329,13 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         '--live-host',
         metavar='HOST',
-        default='127.0.0.1',
-        help='address the live view listens on (default 127.0.0.1; 0.0.0.0 exposes it)',
+        help='address the live view listens on (default 127.0.0.1; 0.0.0.0 exposes it, '
+        'without authentication); implies --live',
     )
     parser.add_argument('--quiet', action='store_true', help='no progress output')
-    args = parser.parse_args(argv)
+    from wave_bringup.graph import LiveView, live_flag_argv  # lazy: --help stays light
+
+    args = parser.parse_args(live_flag_argv(list(sys.argv[1:] if argv is None else argv)))
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         parser.error(f'--domain-id must be in [0, 232], got {args.domain_id}')
     try:
@@ -342,11 +344,13 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         print(f'wavecomp replay: error: {exc}', file=sys.stderr)
         return 2
 
-    if args.live is not None and not 0 <= args.live <= 65535:
-        parser.error(f'--live PORT must be in [0, 65535] (0: any free port), got {args.live}')
+    try:
+        view = LiveView.from_args(args.live, args.live_host)
+    except ValueError as exc:
+        parser.error(str(exc))
     live = None
-    if args.live is not None:
-        live = _start_live(args)
+    if view is not None:
+        live = _start_live(view, args.bag, args.domain_id)
         if live is None:
             return 2
 
@@ -410,7 +414,7 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _start_live(args: argparse.Namespace) -> Any:
+def _start_live(view: Any, bag: str, domain_id: int | None) -> Any:
     """The live view process of ``replay --live`` once it listens (None: it did not start, said
     on stderr)."""
     import tempfile  # lazy: only with --live
@@ -419,20 +423,16 @@ def _start_live(args: argparse.Namespace) -> Any:
     from wave_bringup.live_view import geometry_of_run  # lazy: as above
     from wavecomp_common.config import ConfigError  # lazy: as above
 
-    env = {'ROS_DOMAIN_ID': str(args.domain_id)} if args.domain_id is not None else {}
+    env = {'ROS_DOMAIN_ID': str(domain_id)} if domain_id is not None else {}
     workdir = Path(tempfile.mkdtemp(prefix='wavecomp_live_'))
-    live = LiveProcess(args.live_host, args.live, workdir, geometry_of_run(args.bag), env)
+    live = LiveProcess(view.host, view.port, workdir, geometry_of_run(bag), env, owns_workdir=True)
     try:
         url = live.wait_listening()
     except ConfigError as exc:
         print(f'wavecomp replay: error: {exc}', file=sys.stderr)
         return None
-    if args.live_host not in ('127.0.0.1', 'localhost', '::1'):
-        print(
-            f'wavecomp replay: warning: the live view listens on {args.live_host}: anyone who can '
-            'reach this machine can watch (no authentication)',
-            file=sys.stderr,
-        )
+    if view.warning():
+        print(f'wavecomp replay: {view.warning()}', file=sys.stderr)
     print(
         f'wavecomp replay: live view on {url}: in Foxglove or Lichtblick, Open connection -> '
         f'Foxglove WebSocket -> {url}',
