@@ -188,6 +188,8 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     handover_span_s: 2.0  # hand-over re-projection window ±span (cover the horizons used) (allowed [0.0, 120.0] s)
     handover_ridge: 0.01  # hand-over: pull towards the frequency-proximity map (relative ridge) (allowed [0.0, 1000.0])
     gain_cache_size: 64  # observer gains cached per frequency set (allowed [1, 4096])
+    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
+    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
   ar:  # Tunables of :class:`ArPredictor`.
     order_s: 45.0  # AR memory: p = round(order_s / Δ) lags (ignored if order > 0) (allowed [0.1, 600.0] s)
     order: 0  # AR order p on the decimated grid; 0 = from order_s (allowed [0, 512])
@@ -197,6 +199,8 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     max_horizon_s: 10.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
+    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
+    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
   ar_short:  # ``ar_short``: the AR tuned for the control lead time (τ ≈ 0.23 s) rather than long horizons.
     order_s: 10.0  # AR memory: p = round(order_s / Δ) lags (ignored if order > 0) (allowed [0.1, 600.0] s)
     order: 0  # AR order p on the decimated grid; 0 = from order_s (allowed [0, 512])
@@ -206,6 +210,8 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     max_horizon_s: 10.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
+    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
+    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
     mix_orders_s: [4.0]  # memories of further ARs mixed with the order_s one by their recent skill (empty = the order_s AR alone) (allowed [0.1, 600.0] s)
     skill_horizon_s: 0.23  # horizon at which the mixed ARs are scored: the controller's lead time (the graph sets it) (allowed [0.001, 10.0] s)
     skill_memory_s: 10.0  # time constant of each mixed AR's running squared error (allowed [0.1, 3600.0] s)

@@ -320,6 +320,11 @@ def _delegate(module: str, func: str, argv: list[str]) -> int:
 
 
 DELEGATED = {
+    'predict-league': (
+        'wave_bringup.league',
+        'main',
+        "the predictors' league tables on the buoy record and seeded JONSWAP seas (issue 18)",
+    ),
     'bench-live': (
         'wave_bringup.bench_live',
         'main',

@@ -19,3 +19,5 @@ wave_predictor:
     max_horizon_s: 10.0
     clip_sigma: 6.0
     n_interp_past: 4
+    shrink: true
+    shrink_memory_s: 600.0

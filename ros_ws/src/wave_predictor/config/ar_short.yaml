@@ -19,6 +19,8 @@ wave_predictor:
     max_horizon_s: 10.0
     clip_sigma: 6.0
     n_interp_past: 4
+    shrink: true
+    shrink_memory_s: 600.0
     mix_orders_s: [4.0]
     skill_horizon_s: 0.23
     skill_memory_s: 10.0

@@ -47,3 +47,5 @@ wave_predictor:
     handover_span_s: 2.0
     handover_ridge: 0.01
     gain_cache_size: 64
+    shrink: true
+    shrink_memory_s: 600.0

@@ -164,9 +164,13 @@ def test_ar_short_is_the_ar_with_a_short_memory_on_a_10_hz_grid() -> None:
     assert diff == {'order_s', 'fit_rate_hz'}
     assert ar_grid(0.02, short) == (5, 100)
     assert ar_grid(0.78125, short) == (1, 13)
-    p = make_predictor('ar_short', 0.02, mix_orders_s=())
+    p = make_predictor('ar_short', 0.02, mix_orders_s=(), shrink=False)
     assert isinstance(p, ArPredictor) and p.name == 'ar_short' and p.order == 100
-    mix = make_predictor('ar_short', 0.02)
+    mix = make_predictor('ar_short', 0.02, shrink=False)
     assert isinstance(mix, SkillMix) and mix.name == 'ar_short'
+    from wave_predictor.shrink import SkillShrink
+
+    default = make_predictor('ar_short', 0.02)  # by default the mixture's forecast is shrunk
+    assert isinstance(default, SkillShrink) and isinstance(default.inner, SkillMix)
     assert [m.order for m in mix.members] == [100, 40]
     assert mix.horizon_s == pytest.approx(0.24)  # 0.23 s rounded to whole 20 ms samples

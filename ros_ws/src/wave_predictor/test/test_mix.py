@@ -141,7 +141,7 @@ def test_ar_short_mixture_beats_or_matches_its_members_on_a_clipped_deck() -> No
         for k in range(1, t.size):
             deck[k] = deck[k - 1] + np.clip(target[k] - deck[k - 1], -0.5 * DT, 0.5 * DT)
         y = deck + 0.005 * rng.standard_normal(t.size)
-        mix = make_predictor('ar_short', DT)
+        mix = make_predictor('ar_short', DT, shrink=False)  # the mixture itself
         assert isinstance(mix, SkillMix)
         n_h = 12
         errs: dict[str, list[float]] = {'mix': [], 'm0': [], 'm1': []}

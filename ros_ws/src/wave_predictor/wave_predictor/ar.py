@@ -56,6 +56,14 @@ class ArConfig:
     )
     clip_sigma: float = param(6.0, 1.0, 1e3, '', 'forecasts clipped to mean ± clip_sigma·std')
     n_interp_past: int = param(4, 1, 64, '', 'past grid samples the interpolating spline uses')
+    shrink: bool = param(
+        True,
+        doc='shrink the forecast toward the running mean where its causal skill is gone '
+        '(wave_predictor.shrink: NRMSE never above climatology)',
+    )
+    shrink_memory_s: float = param(
+        600.0, 1.0, 1e6, 's', 'time constant of the skill statistics of the shrink'
+    )
 
     def __post_init__(self) -> None:
         validate(self)
@@ -67,6 +75,9 @@ class LsArConfig(ArConfig):
 
     order_s: float = param(
         30.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)'
+    )
+    shrink: bool = param(
+        False, doc='shrink toward the mean by causal skill (off: the reference is the plain fit)'
     )
 
 

@@ -203,6 +203,14 @@ class FftKalmanConfig:
         0.01, 0.0, 1e3, '', 'hand-over: pull towards the frequency-proximity map (relative ridge)'
     )
     gain_cache_size: int = param(64, 1, 4096, '', 'observer gains cached per frequency set')
+    shrink: bool = param(
+        True,
+        doc='shrink the forecast toward the running mean where its causal skill is gone '
+        '(wave_predictor.shrink: NRMSE never above climatology)',
+    )
+    shrink_memory_s: float = param(
+        600.0, 1.0, 1e6, 's', 'time constant of the skill statistics of the shrink'
+    )
 
     def __post_init__(self) -> None:
         validate(self)

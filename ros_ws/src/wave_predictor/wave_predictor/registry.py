@@ -25,6 +25,7 @@ from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
 from wave_predictor.fusion import FusedPredictor
 from wave_predictor.mix import SkillMix
 from wave_predictor.persistence import PersistenceConfig, PersistencePredictor
+from wave_predictor.shrink import with_shrink
 from wavecomp_common.config import ConfigError, flatten, from_mapping, param, validate
 from wavecomp_common.pose_bounds import PoseBounds
 
@@ -250,13 +251,14 @@ def _ar_short(dt: float, cfg: ArShortConfig) -> Predictor:
     """The order_s AR, or its skill-weighted mixture with the mix_orders_s ARs (wave_predictor.mix)."""
     main = ArPredictor(dt, cfg, name='ar_short')
     if not cfg.mix_orders_s:
-        return main
+        return with_shrink(main, cfg)
     others = [
         ArPredictor(dt, dataclasses.replace(cfg, order_s=o, order=0), name=f'ar_short[{o:g} s]')
         for o in cfg.mix_orders_s
     ]
     try:
-        return SkillMix([main, *others], cfg.skill_horizon_s, cfg.skill_memory_s, name='ar_short')
+        mix = SkillMix([main, *others], cfg.skill_horizon_s, cfg.skill_memory_s, name='ar_short')
+        return with_shrink(mix, cfg)
     except PredictorError as e:  # a setting that does not fit the sample rate: the user's to fix
         raise ConfigError(str(e)) from e
 
@@ -264,19 +266,19 @@ def _ar_short(dt: float, cfg: ArShortConfig) -> Predictor:
 def _ls_ar(dt: float, cfg: ArConfig, training: Any = None) -> Predictor:
     if training is None:
         raise ConfigError('ls_ar_ref needs training=<(n, m) array> (offline evaluation only)')
-    return LsArReference(dt, training, cfg)
+    return with_shrink(LsArReference(dt, training, cfg), cfg)
 
 
 PREDICTORS: dict[str, PredictorSpec] = {
     'fft_kalman': PredictorSpec(
         FftKalmanConfig,
-        lambda dt, cfg: FftKalmanPredictor(dt, cfg),
+        lambda dt, cfg: with_shrink(FftKalmanPredictor(dt, cfg), cfg),
         "adaptive FFT + Kalman harmonic predictor (the paper's, Eq. 10-25)",
         True,
     ),
     'ar': PredictorSpec(
         ArConfig,
-        lambda dt, cfg: ArPredictor(dt, cfg),
+        lambda dt, cfg: with_shrink(ArPredictor(dt, cfg), cfg),
         'recursive least-squares AR(p) with forgetting, iterated multi-step',
         True,
     ),

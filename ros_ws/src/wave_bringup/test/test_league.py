@@ -1,0 +1,30 @@
+"""`wavecomp predict-league`'s records and tables (the figures themselves are the script's)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wave_bringup.league import SNR_DB, jonswap_record, run_record, table
+
+
+def test_jonswap_record_has_the_stated_noise_and_a_noise_free_truth() -> None:
+    rec = jonswap_record(1.0, 4.0, 600.0, seed=2)
+    noise = rec.y[:, 0] - rec.truth_y[:, 0]
+    snr_db = 20.0 * np.log10(rec.truth_y[:, 0].std() / noise.std())
+    assert snr_db == pytest.approx(SNR_DB, abs=0.3)  # 2400 seeded normal draws
+    # Hs = 4σ = 2 m; 600 s hold ~75 waves of Tp 8 s, so σ of the record within 20 %
+    assert rec.truth_y[:, 0].std() == pytest.approx(0.5, rel=0.2)
+    again = jonswap_record(1.0, 4.0, 600.0, seed=2)
+    np.testing.assert_array_equal(rec.y, again.y)  # seeded
+
+
+def test_run_record_scores_each_predictor_and_the_table_shows_them() -> None:
+    rec = jonswap_record(3.3, 4.0, 400.0, seed=1)
+    res = run_record(rec, [0.25, 2.0, 5.0], 'interp', ['persistence', 'ls_ar_ref@input'])
+    assert set(res['nrmse']) == {'persistence', 'ls_ar_ref@input'}
+    p, ref = res['nrmse']['persistence'], res['nrmse']['ls_ar_ref@input']
+    assert all(np.isfinite(p)) and all(np.isfinite(ref))
+    assert ref[0] < p[0]  # an AR fitted on the sea beats "no change" a quarter second ahead
+    text = table(res)
+    assert 'persistence' in text and 'ls_ar_ref@input' in text and rec.source in text

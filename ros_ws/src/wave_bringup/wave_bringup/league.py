@@ -1,0 +1,138 @@
+"""``wavecomp predict-league``: the predictors' league tables on measured and synthetic seas.
+
+The records (issue 18's acceptance set):
+
+* the Datawell buoy record (``../shared/data/datawell_dwr_2005/heave.csv``, 1.28 Hz), if present,
+  scored with ``--protocol steps`` (horizons in whole samples: one sample, 0.78 s, to 5 s);
+* synthetic long-crested seas: JONSWAP γ = 1 (broadband) and γ = 3.3 (narrowband), Hs 2 m,
+  Tp 8 s, 2048 components with jittered frequencies (no finite AR predicts them exactly), at 1,
+  4 and 20 Hz, with white measurement noise at 30 dB SNR (std 3.2 % of the sea's); scored against
+  the noise-free sea at 0.25 s (one sample at 1 Hz) to 5 s.
+
+Every predictor streams the record causally and is scored on the second half (the first is its
+warm-up, and the training record of ``ls_ar_ref``, the frozen least-squares AR(30 s) reference).
+``ls_ar_ref@input`` is the same reference fitted on the record's own grid (up to 20 Hz) instead
+of the 2 Hz grid the project's ARs use: the stronger bar. Prints one table per record (NRMSE =
+RMSE / std of the truth; 1.0 is forecasting the mean) and ``--json`` writes them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from wave_predictor.evaluate import (
+    EvalError,
+    Record,
+    evaluate,
+    join_artefacts,
+    load_input,
+    retime,
+    truncate,
+)
+from wave_sim.sea import SeaConfig, WaveField
+
+BUOY = Path(__file__).resolve().parents[5] / 'shared' / 'data' / 'datawell_dwr_2005' / 'heave.csv'
+PREDICTORS = ('fft_kalman', 'ar', 'ar_short', 'persistence', 'ls_ar_ref', 'ls_ar_ref@input')
+SNR_DB = 30.0
+
+
+def jonswap_record(gamma: float, rate_hz: float, duration_s: float, seed: int) -> Record:
+    """A seeded JONSWAP sea at one point with 30 dB white noise (truth: the noise-free sea)."""
+    cfg = SeaConfig(
+        preset='custom', spectrum='jonswap', hs_m=2.0, tp_s=8.0, gamma=gamma, n_components=2048
+    )
+    field = WaveField.from_config(cfg, seed)
+    t = np.arange(int(round(duration_s * rate_hz))) / rate_hz
+    eta = np.asarray(field.elevation(t), dtype=float)
+    rng = np.random.default_rng(seed + 1000)
+    y = eta + rng.normal(size=eta.shape) * eta.std() * 10.0 ** (-SNR_DB / 20.0)
+    name = f'JONSWAP γ={gamma:g} at {rate_hz:g} Hz, {SNR_DB:g} dB SNR, seed {seed}'
+    return Record(t, y[:, None], ('heave_m',), t, eta[:, None], name)
+
+
+def run_record(
+    record: Record, horizons: list[float], protocol: str, predictors: list[str]
+) -> dict[str, Any]:
+    rate = 1.0 / record.sample_dt_s
+    rows: dict[str, list[float]] = {}
+    cost: dict[str, float] = {}
+    for label in predictors:
+        name, _, variant = label.partition('@')
+        overrides = {'fit_rate_hz': min(rate, 20.0)} if variant == 'input' else {}
+        if name == 'ar_short' and horizons[0] < 0.5 * record.sample_dt_s:
+            continue
+        if name == 'ar_short':  # scored at the shortest horizon (its lead time in the graph)
+            overrides['skill_horizon_s'] = max(horizons[0], record.sample_dt_s)
+        try:
+            r = evaluate(record, name, horizons, protocol=protocol, overrides=overrides)
+        except EvalError as exc:
+            print(f'  {label}: not scored ({exc})', file=sys.stderr)
+            continue
+        rows[label] = [float(r.nrmse[h]) for h in horizons]
+        cost[label] = float(r.cost_us)
+    return {'record': record.source, 'horizons_s': horizons, 'nrmse': rows, 'cost_us': cost}
+
+
+def table(res: dict[str, Any]) -> str:
+    hs = res['horizons_s']
+    head = f'{"predictor":<16}' + ''.join(f'{h:>8.3g} s' for h in hs) + '   µs/sample'
+    lines = [res['record'], head, '-' * len(head)]
+    for name, vals in res['nrmse'].items():
+        cells = ''.join(f'{v:>10.3f}' for v in vals)
+        lines.append(f'{name:<16}{cells}   {res["cost_us"][name]:9.1f}')
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog='wavecomp predict-league',
+        description='League tables of the predictors on the buoy record and on seeded JONSWAP '
+        'seas (gamma 1 and 3.3, at 1, 4 and 20 Hz, 30 dB SNR): NRMSE per horizon, scored on the '
+        'second half of each record.',
+    )
+    p.add_argument('--duration', type=float, default=1800.0, help='synthetic records [s]')
+    p.add_argument('--seed', type=int, default=1, help='seed of the synthetic seas (default 1)')
+    p.add_argument('--rates', default='1,4,20', help='synthetic sample rates [Hz]')
+    p.add_argument('--gammas', default='1,3.3', help='JONSWAP peak enhancement factors')
+    p.add_argument('--buoy', type=Path, default=BUOY, help='the buoy CSV (default %(default)s)')
+    p.add_argument('--buoy-samples', type=int, default=40000, help='buoy samples used (0: all)')
+    p.add_argument('--predictors', default=','.join(PREDICTORS), help='comma-separated')
+    p.add_argument('--json', type=Path, help='write every table here')
+    args = p.parse_args(argv)
+    predictors = [s for s in args.predictors.split(',') if s]
+    results = []
+    t0 = time.monotonic()
+    if args.buoy.exists():
+        rec = load_input(str(args.buoy))
+        if join_artefacts(rec):  # the file's irregular steps are join artefacts (predict-eval's)
+            rec = retime(rec)
+        if args.buoy_samples:
+            rec = truncate(rec, args.buoy_samples)
+        dt = rec.sample_dt_s
+        hs = [dt, 2 * dt, 3 * dt, 4 * dt, 5.0]  # whole samples (protocol steps): 1-4, and 5 s
+        results.append(run_record(rec, hs, 'steps', predictors))
+        print(table(results[-1]) + '\n', flush=True)
+    else:
+        print(f'(no buoy record at {args.buoy}: skipped)', file=sys.stderr)
+    for gamma in (float(g) for g in args.gammas.split(',')):
+        for rate in (float(r) for r in args.rates.split(',')):
+            rec = jonswap_record(gamma, rate, args.duration, args.seed)
+            first = 0.25 if rate >= 4.0 else 1.0 / rate  # one sample below 4 Hz
+            hs = sorted({first, *(h for h in (0.5, 1.0, 2.0, 3.0, 5.0) if h > first)})
+            results.append(run_record(rec, hs, 'interp', predictors))
+            print(table(results[-1]) + '\n', flush=True)
+    print(f'({time.monotonic() - t0:.0f} s)')
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
