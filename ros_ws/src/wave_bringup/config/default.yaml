@@ -163,6 +163,8 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
   coast_limit_s: 1.0  # on invalid input, forecast open-loop from the model this long, then publish empty Paths (the controller holds) (allowed [0.0, 60.0] s)
   fusion_alpha: 0.3  # forecast fusion: weight of the newest forecast of each future instant (1 = off; wave_predictor.fusion) (allowed [0.01, 1.0])
   fft_kalman:  # Tunables of :class:`FftKalmanPredictor` (defaults tuned on the buoy record and Beaufort 4).
+    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
+    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
     window_s: 120.0  # ΔT: identification window, last ΔT seconds of each channel (Eq. 10) (allowed [2.0, 1800.0] s)
     min_window_s: 10.0  # data needed before the first identification (shorter window until ΔT fills) (allowed [1.0, 1800.0] s)
     n_harmonics: 8  # N: harmonics tracked per channel (Eq. 10-11) (allowed [1, 32])
@@ -188,9 +190,9 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     handover_span_s: 2.0  # hand-over re-projection window ±span (cover the horizons used) (allowed [0.0, 120.0] s)
     handover_ridge: 0.01  # hand-over: pull towards the frequency-proximity map (relative ridge) (allowed [0.0, 1000.0])
     gain_cache_size: 64  # observer gains cached per frequency set (allowed [1, 4096])
+  ar:  # Tunables of :class:`ArPredictor`.
     shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
     shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
-  ar:  # Tunables of :class:`ArPredictor`.
     order_s: 45.0  # AR memory: p = round(order_s / Δ) lags (ignored if order > 0) (allowed [0.1, 600.0] s)
     order: 0  # AR order p on the decimated grid; 0 = from order_s (allowed [0, 512])
     fit_rate_hz: 2.0  # rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1) (allowed [0.05, 1000.0] Hz)
@@ -199,9 +201,9 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     max_horizon_s: 10.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
+  ar_short:  # ``ar_short``: the AR tuned for the control lead time (τ ≈ 0.23 s) rather than long horizons.
     shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
     shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
-  ar_short:  # ``ar_short``: the AR tuned for the control lead time (τ ≈ 0.23 s) rather than long horizons.
     order_s: 10.0  # AR memory: p = round(order_s / Δ) lags (ignored if order > 0) (allowed [0.1, 600.0] s)
     order: 0  # AR order p on the decimated grid; 0 = from order_s (allowed [0, 512])
     fit_rate_hz: 10.0  # rate of the decimated AR grid (D = round(1/(dt·rate)), >= 1) (allowed [0.05, 1000.0] Hz)
@@ -210,8 +212,6 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     max_horizon_s: 10.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
-    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
-    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
     mix_orders_s: [4.0]  # memories of further ARs mixed with the order_s one by their recent skill (empty = the order_s AR alone) (allowed [0.1, 600.0] s)
     skill_horizon_s: 0.23  # horizon at which the mixed ARs are scored: the controller's lead time (the graph sets it) (allowed [0.001, 10.0] s)
     skill_memory_s: 10.0  # time constant of each mixed AR's running squared error (allowed [0.1, 3600.0] s)

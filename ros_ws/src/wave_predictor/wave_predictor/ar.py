@@ -33,11 +33,12 @@ from typing import Any
 import numpy as np
 
 from wave_predictor.base import GridInterpolator, Predictor, PredictorError, RingBuffer
+from wave_predictor.shrink import ShrinkSettings
 from wavecomp_common.config import param, validate
 
 
 @dataclasses.dataclass(frozen=True)
-class ArConfig:
+class ArConfig(ShrinkSettings):
     """Tunables of :class:`ArPredictor`."""
 
     order_s: float = param(
@@ -56,14 +57,6 @@ class ArConfig:
     )
     clip_sigma: float = param(6.0, 1.0, 1e3, '', 'forecasts clipped to mean ± clip_sigma·std')
     n_interp_past: int = param(4, 1, 64, '', 'past grid samples the interpolating spline uses')
-    shrink: bool = param(
-        True,
-        doc='shrink the forecast toward the running mean where its causal skill is gone '
-        '(wave_predictor.shrink: NRMSE never above climatology)',
-    )
-    shrink_memory_s: float = param(
-        600.0, 1.0, 1e6, 's', 'time constant of the skill statistics of the shrink'
-    )
 
     def __post_init__(self) -> None:
         validate(self)

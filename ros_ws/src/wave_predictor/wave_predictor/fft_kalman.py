@@ -83,6 +83,7 @@ from scipy.linalg import solve_discrete_are
 from scipy.signal import detrend, find_peaks, get_window
 
 from wave_predictor.base import Predictor, RingBuffer
+from wave_predictor.shrink import ShrinkSettings
 from wavecomp_common.config import ConfigError, param, validate
 
 #: Stated frequency-interpolation bound, in units of the FFT resolution 1/ΔT: single tone
@@ -92,7 +93,7 @@ FREQ_BOUND_BINS = 0.05
 
 
 @dataclasses.dataclass(frozen=True)
-class FftKalmanConfig:
+class FftKalmanConfig(ShrinkSettings):
     """Tunables of :class:`FftKalmanPredictor` (defaults tuned on the buoy record and Beaufort 4)."""
 
     window_s: float = param(
@@ -203,14 +204,6 @@ class FftKalmanConfig:
         0.01, 0.0, 1e3, '', 'hand-over: pull towards the frequency-proximity map (relative ridge)'
     )
     gain_cache_size: int = param(64, 1, 4096, '', 'observer gains cached per frequency set')
-    shrink: bool = param(
-        True,
-        doc='shrink the forecast toward the running mean where its causal skill is gone '
-        '(wave_predictor.shrink: NRMSE never above climatology)',
-    )
-    shrink_memory_s: float = param(
-        600.0, 1.0, 1e6, 's', 'time constant of the skill statistics of the shrink'
-    )
 
     def __post_init__(self) -> None:
         validate(self)

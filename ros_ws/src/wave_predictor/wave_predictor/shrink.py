@@ -60,6 +60,21 @@ class ShrinkConfig:
         validate(self)
 
 
+@dataclasses.dataclass(frozen=True)
+class ShrinkSettings:
+    """The shrink's fields of a predictor's config (its dataclass inherits them):
+    :func:`with_shrink` reads them."""
+
+    shrink: bool = param(
+        True,
+        doc='shrink the forecast toward the running mean where its causal skill is gone '
+        '(wave_predictor.shrink: NRMSE never above climatology)',
+    )
+    shrink_memory_s: float = param(
+        600.0, 1.0, 1e6, 's', 'time constant of the skill statistics of the shrink'
+    )
+
+
 def skill_grid(sample_dt_s: float, max_horizon_s: float, n: int) -> np.ndarray:
     """Scored horizons [s]: about ``n`` log-spaced whole-sample multiples from one sample to
     ``max_horizon_s`` (at least one sample), distinct, ascending."""
