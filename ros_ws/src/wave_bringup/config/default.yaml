@@ -14,7 +14,7 @@ run:  # How the run is executed and scored: the simulator's run settings (wave_s
   step_time_s: 5.0  # step scenario: time of the step (allowed [0.0, 3600.0] s)
   warmup_s: 20.0  # convergence time excluded from the metrics (allowed [0.0, 3600.0] s)
   qos_reliability: reliable  # QoS reliability of every data topic (the recorder adapts to it) (allowed one of 'reliable', 'best_effort')
-  predictor: ar_short  # predictor to run (built-in or plugin: `wavecomp predictors`; 'external': run.predictor_command) (allowed one of 'ar_short', 'fft_kalman', 'ar', 'persistence', 'oracle', 'external')
+  predictor: ar_short  # predictor to run (built-in or plugin: `wavecomp predictors`; 'external': run.predictor_command) (allowed one of 'ar_short', 'fft_kalman', 'ar', 'ar_ls', 'persistence', 'oracle', 'external')
   predictor_command: ''  # with run.predictor 'external': the command line (shell words) of the graph's predictor process, in any language; started like a built-in one (same params file, environment and domain) with --ros-args --params-file FILE -r __node:=wave_predictor appended (docs/predictor_api.md §6) (allowed any value)
   record: true  # record every topic to an MCAP bag (allowed true or false)
   report: true  # render the HTML report at the end of the run (allowed true or false)
@@ -215,6 +215,18 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     mix_orders_s: [4.0]  # memories of further ARs mixed with the order_s one by their recent skill (empty = the order_s AR alone) (allowed [0.1, 600.0] s)
     skill_horizon_s: 0.23  # horizon at which the mixed ARs are scored: the controller's lead time (the graph sets it) (allowed [0.001, 10.0] s)
     skill_memory_s: 10.0  # time constant of each mixed AR's running squared error (allowed [0.1, 3600.0] s)
+  ar_ls:  # Tunables of :class:`ArLsPredictor` (``ar_ls``): the AR on the input's own grid (issue 18).
+    shrink: true  # shrink the forecast toward the running mean where its causal skill is gone (wave_predictor.shrink: NRMSE never above climatology) (allowed true or false)
+    shrink_memory_s: 600.0  # time constant of the skill statistics of the shrink (allowed [1.0, 1000000.0] s)
+    order_s: 30.0  # AR memory: p = round(order_s / Δ) lags (ignored if order > 0) (allowed [0.1, 600.0] s)
+    order: 0  # AR order p on the fit grid; 0 = from order_s (allowed [0, 2048])
+    fit_rate_hz: 20.0  # fit-grid rate cap: the input rate up to this (D = round(1/(dt·rate)), >= 1) (allowed [0.05, 1000.0] Hz)
+    memory_s: 1800.0  # forgetting time constant of the weighted normal equations (allowed [1.0, 1000000.0] s)
+    refit_period_s: 10.0  # the normal equations are solved again this often (allowed [0.01, 3600.0] s)
+    ridge_rel: 1.0e-08  # ridge added to the normal matrix, relative to its mean diagonal (allowed [0.0, 1.0])
+    max_horizon_s: 5.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
+    clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
+    n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])
   persistence:  # Persistence has no tunables (the dataclass keeps the registry uniform).
   oracle:  # Tunables of :class:`OraclePredictor` (the sea/ship/seed come with the model).
     input_delay_s: 0.0  # sensor + filter delay of the input: forecast model(t + h − delay) (allowed [0.0, 5.0] s)

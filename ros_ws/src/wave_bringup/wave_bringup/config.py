@@ -29,7 +29,7 @@ from hinf_filter.node_config import HinfNodeConfig
 from stewart_controller.compensation import ControllerConfig
 from stewart_controller.geometry import StewartGeometry
 from wave_bringup.landing import LandingLimits
-from wave_predictor.ar import ArConfig, ArShortConfig
+from wave_predictor.ar import ArConfig, ArLsConfig, ArShortConfig
 from wave_predictor.fft_kalman import FftKalmanConfig
 from wave_predictor.persistence import PersistenceConfig
 from wave_predictor.registry import (
@@ -57,7 +57,7 @@ from wavecomp_common.config import (
 )
 from wavecomp_common.spin import EXECUTORS
 
-BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'persistence')
+BUILTIN_PREDICTORS = ('ar_short', 'fft_kalman', 'ar', 'ar_ls', 'persistence')
 #: ``run.predictor`` of a run whose predictor process is ``run.predictor_command`` (any language)
 EXTERNAL_PREDICTOR = 'external'
 #: what ``run.predictor`` may name: the built-ins, the installed predictor plugins, 'external'
@@ -179,6 +179,7 @@ class PredictorSection(PredictorSettings):
     fft_kalman: FftKalmanConfig = section(FftKalmanConfig)
     ar: ArConfig = section(ArConfig)
     ar_short: ArShortConfig = section(ArShortConfig)
+    ar_ls: ArLsConfig = section(ArLsConfig)
     persistence: PersistenceConfig = section(PersistenceConfig)
 
 

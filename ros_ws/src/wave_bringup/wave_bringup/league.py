@@ -39,7 +39,15 @@ from wave_predictor.evaluate import (
 from wave_sim.sea import SeaConfig, WaveField
 
 BUOY = Path(__file__).resolve().parents[5] / 'shared' / 'data' / 'datawell_dwr_2005' / 'heave.csv'
-PREDICTORS = ('fft_kalman', 'ar', 'ar_short', 'persistence', 'ls_ar_ref', 'ls_ar_ref@input')
+PREDICTORS = (
+    'fft_kalman',
+    'ar',
+    'ar_ls',
+    'ar_short',
+    'persistence',
+    'ls_ar_ref',
+    'ls_ar_ref@input',
+)
 SNR_DB = 30.0
 
 

@@ -20,7 +20,8 @@ import pytest
 from wave_predictor.base import Predictor
 from wave_predictor.persistence import PersistencePredictor
 from wave_predictor.shrink import ShrinkConfig, SkillShrink, skill_grid
-from wave_sim.sea import SeaConfig, WaveField
+
+sea = pytest.importorskip('wave_sim.sea')  # the seas are the simulator's (skipped without it)
 
 RATE_HZ = 4.0
 DT = 1.0 / RATE_HZ
@@ -29,10 +30,10 @@ DT = 1.0 / RATE_HZ
 def jonswap(seed: int, gamma: float = 1.0, duration_s: float = 1800.0) -> np.ndarray:
     """A broadband (γ = 1) long-crested sea at one point, 2048 jittered components (no short
     exact recurrence), sampled at RATE_HZ: (n,) [m]."""
-    cfg = SeaConfig(
+    cfg = sea.SeaConfig(
         preset='custom', spectrum='jonswap', hs_m=2.0, tp_s=8.0, gamma=gamma, n_components=2048
     )
-    field = WaveField.from_config(cfg, seed)
+    field = sea.WaveField.from_config(cfg, seed)
     return np.asarray(field.elevation(np.arange(int(duration_s * RATE_HZ)) * DT), dtype=float)
 
 

@@ -31,6 +31,7 @@ import dataclasses
 from typing import Any
 
 import numpy as np
+from scipy.linalg import blas, cho_factor, cho_solve
 
 from wave_predictor.base import GridInterpolator, Predictor, PredictorError, RingBuffer
 from wave_predictor.shrink import ShrinkSettings
@@ -72,6 +73,38 @@ class LsArConfig(ArConfig):
     shrink: bool = param(
         False, doc='shrink toward the mean by causal skill (off: the reference is the plain fit)'
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class ArLsConfig(ShrinkSettings):
+    """Tunables of :class:`ArLsPredictor` (``ar_ls``): the AR on the input's own grid (issue 18)."""
+
+    order_s: float = param(
+        30.0, 0.1, 600.0, 's', 'AR memory: p = round(order_s / Δ) lags (ignored if order > 0)'
+    )
+    order: int = param(0, 0, 2048, '', 'AR order p on the fit grid; 0 = from order_s')
+    fit_rate_hz: float = param(
+        20.0,
+        0.05,
+        1000.0,
+        'Hz',
+        'fit-grid rate cap: the input rate up to this (D = round(1/(dt·rate)), >= 1)',
+    )
+    memory_s: float = param(
+        1800.0, 1.0, 1e6, 's', 'forgetting time constant of the weighted normal equations'
+    )
+    refit_period_s: float = param(
+        10.0, 0.01, 3600.0, 's', 'the normal equations are solved again this often'
+    )
+    ridge_rel: float = param(
+        1e-8, 0.0, 1.0, '', 'ridge added to the normal matrix, relative to its mean diagonal'
+    )
+    max_horizon_s: float = param(5.0, 0.1, 600.0, 's', 'longest horizon the forecast matrix covers')
+    clip_sigma: float = param(6.0, 1.0, 1e3, '', 'forecasts clipped to mean ± clip_sigma·std')
+    n_interp_past: int = param(4, 1, 64, '', 'past grid samples the interpolating spline uses')
+
+    def __post_init__(self) -> None:
+        validate(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,6 +259,11 @@ class _ArForecaster(Predictor):
         out[horizons_s == 0.0] = self._y_last
         return out
 
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(m, p) current AR coefficients a_1..a_p (lag 1 first)."""
+        return self._a.copy()
+
     def stats(self) -> dict[str, Any]:
         out = super().stats()
         out.update(order=self.order, decimation=self.decimation, step_s=self.step_s)
@@ -296,15 +334,117 @@ class ArPredictor(_ArForecaster):
     def healthy(self) -> bool:
         return bool(self._m > 0 and self._n_rls >= 2 * self.order and not self._clipped)
 
-    @property
-    def coefficients(self) -> np.ndarray:
-        """(m, p) current AR coefficients a_1..a_p (lag 1 first)."""
-        return self._a.copy()
-
     def stats(self) -> dict[str, Any]:
         out = super().stats()
         out.update(n_rls=self._n_rls, forgetting=self._lam)
         return out
+
+
+class ArLsPredictor(_ArForecaster):
+    """Exponentially weighted least-squares AR(p) on the input's own grid, iterated multi-step.
+
+    The model of :class:`ArPredictor` fitted on a grid as fine as the input (up to
+    ``fit_rate_hz``, 20 Hz) with a 30 s memory: p = 600 lags at 20 Hz, where RLS costs O(p²) in
+    three p × p products per step (1.7 ms per sample at p = 450). Here each grid step adds its
+    regressor to the weighted normal equations, ``R ← λR + φφᵀ``, ``r ← λr + φ e`` (one BLAS
+    ``syr`` rank-1 update of R's upper triangle; the forgetting is carried as a growing weight
+    λ⁻ⁿ on the newest term, renormalised now and then, so R is never rescaled per step), and
+    every ``refit_period_s`` the coefficients are solved from them by Cholesky, ``(R + εI) a =
+    r`` (ε = ``ridge_rel`` · mean diagonal). Causal and streaming: the fit at t uses samples up to t
+    only. The mean and variance are the plain ones of the samples so far until ``memory_s`` of
+    them have come, then exponential with that memory.
+    """
+
+    name = 'ar_ls'
+
+    def __init__(self, sample_dt_s: float, config: ArLsConfig | None = None) -> None:
+        super().__init__(sample_dt_s, config or ArLsConfig())  # type: ignore[arg-type]
+        cfg: Any = self.config
+        self._lam = float(np.exp(-self.step_s / cfg.memory_s))
+        self._alpha = 1.0 - self._lam
+        self._refit_steps = max(1, int(round(cfg.refit_period_s / self.step_s)))
+
+    def _clear(self, m: int) -> None:
+        super()._clear(m)
+        p = self.order
+        self._rmat = [np.zeros((p, p), order='F') for _ in range(m)]
+        self._rvec = np.zeros((m, p))
+        self._w = 1.0  # weight of the newest term, relative to the oldest kept scale
+        self._n_ls = 0
+        self._since = 0
+        self._since_fit = 0
+        self._solved = False
+
+    def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
+        first = self._m != y.size
+        self._append(y, dt_s)
+        if first:
+            self._mu = y.copy()
+        self._since += 1
+        if self._since < self.decimation or not self._ready:
+            return
+        self._since = 0
+        assert self._buf is not None
+        if self._n_ls == 0:
+            hist = self._buf.last(self._cap)
+            self._mu = hist.mean(axis=0)
+            self._var = np.maximum(hist.var(axis=0), 1e-12)
+        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
+        target, phi = reg[0], reg[1:].T  # (m,), (m, p)
+        self._w /= self._lam
+        for c in range(self._m):
+            self._rmat[c] = _syr(self._w, phi[c], self._rmat[c])
+        self._rvec += self._w * phi * target[:, None]
+        self._n_ls += 1
+        if self._w > 1e8:  # renormalise: the same equations, the scale brought back to 1
+            for c in range(self._m):
+                self._rmat[c] /= self._w
+            self._rvec /= self._w
+            self._w = 1.0
+        # the plain mean and variance of what came until the memory is full, then exponential
+        # (a mean frozen at the first few samples would bias every regressor after them)
+        alpha = max(1.0 / (self._n_ls + self._cap), self._alpha)
+        d = y - self._mu
+        self._mu += alpha * d
+        self._var = np.maximum(self._var + alpha * (d * d - self._var), 1e-12)
+        self._since_fit += 1
+        if self._n_ls >= self.order and (not self._solved or self._since_fit >= self._refit_steps):
+            self._solve()
+
+    def _solve(self) -> None:
+        self._since_fit = 0
+        cfg: Any = self.config
+        a = np.empty_like(self._a)
+        for c in range(self._m):
+            rm = self._rmat[c]
+            ridge = cfg.ridge_rel * float(np.trace(rm)) / max(1, self.order) + 1e-300
+            try:
+                factor = cho_factor(
+                    rm + ridge * np.eye(self.order), lower=False, check_finite=False
+                )
+                a[c] = cho_solve(factor, self._rvec[c], check_finite=False)
+            except np.linalg.LinAlgError:
+                return  # not positive definite yet (a flat stretch): keep the last fit
+        if np.all(np.isfinite(a)):
+            self._a = a
+            self._f = None
+            self._solved = True
+
+    @property
+    def healthy(self) -> bool:
+        return bool(
+            self._m > 0 and self._solved and self._n_ls >= 2 * self.order and not self._clipped
+        )
+
+    def stats(self) -> dict[str, Any]:
+        out = super().stats()
+        out.update(n_ls=self._n_ls, forgetting=self._lam, solved=self._solved)
+        return out
+
+
+def _syr(alpha: float, x: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``a + alpha·x xᵀ`` on the upper triangle of the Fortran-ordered ``a``, in place (BLAS)."""
+    return blas.dsyr(alpha, x, a=a, lower=0, overwrite_a=1)
 
 
 class LsArReference(_ArForecaster):

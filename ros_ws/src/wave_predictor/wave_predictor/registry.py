@@ -19,7 +19,15 @@ import keyword
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-from wave_predictor.ar import ArConfig, ArPredictor, ArShortConfig, LsArConfig, LsArReference
+from wave_predictor.ar import (
+    ArConfig,
+    ArLsConfig,
+    ArLsPredictor,
+    ArPredictor,
+    ArShortConfig,
+    LsArConfig,
+    LsArReference,
+)
 from wave_predictor.base import Predictor, PredictorError
 from wave_predictor.fft_kalman import FftKalmanConfig, FftKalmanPredictor
 from wave_predictor.fusion import FusedPredictor
@@ -287,6 +295,13 @@ PREDICTORS: dict[str, PredictorSpec] = {
         _ar_short,
         'RLS ARs (10 s and 4 s) on a 10 Hz grid mixed by their skill at the lead time '
         '(the graph default)',
+        True,
+    ),
+    'ar_ls': PredictorSpec(
+        ArLsConfig,
+        lambda dt, cfg: with_shrink(ArLsPredictor(dt, cfg), cfg),
+        'exponentially weighted least-squares AR(30 s) on the input grid (up to 20 Hz), '
+        'iterated multi-step',
         True,
     ),
     'persistence': PredictorSpec(

@@ -1,0 +1,89 @@
+"""ar_ls: the exponentially weighted least-squares AR on the input's own grid (issue 18).
+
+Checked against a known AR(2) process (coefficients recovered within their sampling error),
+against numpy's batch least squares on the same record (fit_ls_ar: the same model fitted
+independently), for causality, and for the grid it picks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wave_predictor.ar import ArLsConfig, ArLsPredictor, ar_grid, fit_ls_ar
+from wave_predictor.registry import make_predictor
+
+
+def ar2(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """x_n = 1.6 x_{n-1} − 0.8 x_{n-2} + e_n (a damped oscillator, poles at 0.89∠26.6°)."""
+    a = np.array([1.6, -0.8])
+    rng = np.random.default_rng(seed)
+    e = rng.normal(size=n + 200)
+    x = np.zeros(n + 200)
+    for k in range(2, x.size):
+        x[k] = a[0] * x[k - 1] + a[1] * x[k - 2] + e[k]
+    return x[200:], a
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_recovers_a_known_ar2(seed: int) -> None:
+    x, a_true = ar2(20000, seed)
+    cfg = ArLsConfig(order=2, fit_rate_hz=1000.0, memory_s=1e6, refit_period_s=1.0, shrink=False)
+    p = ArLsPredictor(0.01, cfg)
+    for k, v in enumerate(x):
+        p.update(k * 0.01, np.array([v]))
+    assert p.decimation == 1 and p.order == 2 and p.healthy
+    # sampling error of each coefficient ~ sqrt((1 - a2²)/n) ≈ 0.004 at n = 20 000: 5σ
+    np.testing.assert_allclose(p.coefficients[0], a_true, atol=0.02)
+    # the one-step forecast is the AR's own: a1 x_n + a2 x_{n-1} about the tracked mean
+    mu = p._mu[0]
+    expect = mu + p.coefficients[0] @ (x[-1:-3:-1] - mu)
+    assert p.predict(np.array([0.01]))[0, 0] == pytest.approx(expect, abs=1e-9)
+
+
+def test_matches_the_batch_least_squares_fit_of_the_same_record() -> None:
+    """With no forgetting to speak of (memory 1e6 s) the weighted normal equations are the batch
+    ones: the coefficients equal numpy's lstsq fit of AR(8) on the record, up to the running
+    mean (the batch fit removes the record's mean once)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(6000) * 0.25
+    y = (
+        np.sin(2 * np.pi * 0.11 * t)
+        + 0.6 * np.sin(2 * np.pi * 0.17 * t + 1.0)
+        + 0.05 * rng.normal(size=t.size)
+    )
+    cfg = ArLsConfig(order=8, fit_rate_hz=4.0, memory_s=1e6, refit_period_s=0.25, shrink=False)
+    p = ArLsPredictor(0.25, cfg)
+    for tk, v in zip(t, y):
+        p.update(tk, np.array([v]))
+    a_batch, _mu = fit_ls_ar(y[:, None], 8)
+    got = p.coefficients[0]
+    assert np.linalg.norm(got - a_batch[0]) / np.linalg.norm(a_batch[0]) < 0.01
+
+
+def test_is_causal_and_picks_the_input_grid_up_to_its_cap() -> None:
+    assert ar_grid(0.05, ArLsConfig()) == (1, 600)  # 20 Hz input: its own grid, 30 s = 600 lags
+    assert ar_grid(0.01, ArLsConfig()) == (5, 600)  # 100 Hz input: the 20 Hz cap
+    assert ar_grid(0.78125, ArLsConfig()) == (1, 38)  # the buoy's 1.28 Hz
+    rng = np.random.default_rng(4)
+    y = np.cumsum(rng.normal(size=1500)) * 0.01 + np.sin(np.arange(1500) * 0.3)
+    y2 = y.copy()
+    y2[1000:] += 5.0
+    cfg = ArLsConfig(order=20, fit_rate_hz=10.0, refit_period_s=1.0, shrink=False)
+    outs = []
+    for series in (y, y2):
+        p = ArLsPredictor(0.1, cfg)
+        fc = []
+        for k, v in enumerate(series):
+            p.update(k * 0.1, np.array([v]))
+            fc.append(p.predict(np.array([0.5, 2.0]))[:, 0])
+        outs.append(np.array(fc))
+    np.testing.assert_array_equal(outs[0][:1000], outs[1][:1000])
+
+
+def test_is_registered_with_the_shrink() -> None:
+    from wave_predictor.shrink import SkillShrink
+
+    p = make_predictor('ar_ls', 0.05)
+    assert isinstance(p, SkillShrink) and p.name == 'ar_ls' and p.order == 600
+    assert isinstance(make_predictor('ar_ls', 0.05, shrink=False), ArLsPredictor)
