@@ -330,7 +330,9 @@ def test_rogue_commands_never_reach_the_physics_and_fail_the_run(tmp_path: Path)
     """With the publisher check off, a stranger's 50 m leg commands are refused by wave_sim
     (counted, legs held): the run finishes but exits 4 saying how many, never 0."""
     run_dir = tmp_path / 'unsafe'
-    proc = start_run(tmp_path, 'unsafe', '--set', 'run.check_publishers=false', duration_s=8.0)
+    # 20 s of sim (about 8 s of wall): the intruder's process must start, discover the graph and
+    # publish while the run still goes on; 8 s was missed once on a loaded machine (exit 0)
+    proc = start_run(tmp_path, 'unsafe', '--set', 'run.check_publishers=false', duration_s=20.0)
     wait_running(proc, run_dir)
     did = yaml.safe_load((run_dir / 'config.yaml').read_text())['_resolved']['ros_domain_id']
     env = dict(os.environ, ROS_DOMAIN_ID=str(did), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
