@@ -240,6 +240,28 @@ class _ArForecaster(Predictor):
     def _ready(self) -> bool:
         return self._n_seen >= self._cap
 
+    def _grid_step(
+        self, y: np.ndarray, dt_s: float | None, start: bool
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Append ``y``; on a grid step (every D samples, history full) the regression pair
+        (target (m,), regressor (m, p), mean removed, newest lag first), else None. ``start``:
+        the fit's first step, whose mean and variance are those of the history."""
+        first = self._m != y.size
+        self._append(y, dt_s)
+        if first:
+            self._mu = y.copy()
+        self._since += 1
+        if self._since < self.decimation or not self._ready:
+            return None
+        self._since = 0
+        assert self._buf is not None
+        if start:
+            hist = self._buf.last(self._cap)
+            self._mu = hist.mean(axis=0)
+            self._var = np.maximum(hist.var(axis=0), 1e-12)
+        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
+        return reg[0], reg[1:].T
+
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
         if not self._ready:
             return self._persistence(horizons_s)
@@ -291,23 +313,12 @@ class ArPredictor(_ArForecaster):
         self._since = 0
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
-        first = self._m != y.size
-        self._append(y, dt_s)
-        if first:
-            self._mu = y.copy()
-        self._since += 1
-        if self._since < self.decimation or not self._ready:
+        step = self._grid_step(y, dt_s, self._n_rls == 0)
+        if step is None:
             return
-        self._since = 0
-        assert self._buf is not None
-        if self._n_rls == 0:
-            # start: mean/variance of the history, P = p0/var·I
-            hist = self._buf.last(self._cap)
-            self._mu = hist.mean(axis=0)
-            self._var = np.maximum(hist.var(axis=0), 1e-12)
+        target, phi = step
+        if self._n_rls == 0:  # start: P = p0/var·I (var of the history, _grid_step)
             self._p = (self.config.p0 / self._var)[:, None, None] * np.eye(self.order)[None]
-        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
-        target, phi = reg[0], reg[1:].T  # (m,), (m, p)
         lam = self._lam
         pphi = np.einsum('mpq,mq->mp', self._p, phi)
         den = lam + np.einsum('mp,mp->m', phi, pphi)
@@ -376,21 +387,10 @@ class ArLsPredictor(_ArForecaster):
         self._solved = False
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
-        first = self._m != y.size
-        self._append(y, dt_s)
-        if first:
-            self._mu = y.copy()
-        self._since += 1
-        if self._since < self.decimation or not self._ready:
+        step = self._grid_step(y, dt_s, self._n_ls == 0)
+        if step is None:
             return
-        self._since = 0
-        assert self._buf is not None
-        if self._n_ls == 0:
-            hist = self._buf.last(self._cap)
-            self._mu = hist.mean(axis=0)
-            self._var = np.maximum(hist.var(axis=0), 1e-12)
-        reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
-        target, phi = reg[0], reg[1:].T  # (m,), (m, p)
+        target, phi = step
         self._w /= self._lam
         for c in range(self._m):
             self._rmat[c] = _syr(self._w, phi[c], self._rmat[c])
