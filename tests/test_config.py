@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -191,3 +192,23 @@ def test_cli_refuses_a_bad_launch_prefix_before_starting(
     assert wavecomp(['run', '--out', str(tmp_path), *twice]) == 2  # was: the last one silently won
     assert "role 'wave_sim' is given twice" in capsys.readouterr().err
     assert not any(tmp_path.iterdir()), 'nothing may be started or written on a bad launch prefix'
+
+
+def test_a_run_longer_than_its_record_is_refused(tmp_path: Path) -> None:
+    """A measured record must cover the run and its forecast horizon (past its end the deck
+    would stand still); Froude scaling shortens the sim time a record covers by √λ."""
+    p = tmp_path / 'deck.csv'
+    p.write_text('t_s,heave_m\n' + ''.join(f'{0.5 * i},{0.01 * (i % 7)}\n' for i in range(201)))
+    base = {'sea': {'record_csv': str(p), 'record_start_s': 10.0}, 'ship': {'mode': 'direct'}}
+    horizon = ExperimentConfig().predictor.horizon_s
+    ok = build_config({**base, 'run': {'duration_s': 90.0 - horizon, 'warmup_s': 10.0}})
+    assert ok.run.duration_s == pytest.approx(90.0 - horizon)
+    with pytest.raises(ConfigError, match=r'run\.duration_s.*past the end of sea\.record_csv'):
+        build_config({**base, 'run': {'duration_s': 90.0, 'warmup_s': 10.0}})
+    froude = {**base, 'sea': {**base['sea'], 'record_scale': 0.25, 'record_froude': True}}
+    build_config({**froude, 'run': {'duration_s': 45.0 - horizon, 'warmup_s': 10.0}})
+    fits = re.escape(f'(Froude-scaled); allowed run.duration_s (0, {45.0 - horizon:.1f}]')
+    with pytest.raises(ConfigError, match=fits):
+        build_config({**froude, 'run': {'duration_s': 60.0, 'warmup_s': 10.0}})
+    with pytest.raises(ConfigError, match='sea.record_start_s'):
+        build_config({**base, 'sea': {**base['sea'], 'record_start_s': 500.0}})

@@ -44,6 +44,8 @@ sea:  # Sea state and how the wave field is synthesised (or read from a record).
   record_csv: ''  # measured record CSV (t_s,heave_m[,roll_deg,pitch_deg]); replaces the synthetic sea (allowed any value)
   record_start_s: 0.0  # record time at sim time 0 (allowed [0.0, 10000000.0] s)
   record_column: heave_m  # record column used as heave (allowed any value)
+  record_scale: 1.0  # length scale applied to the record: heave x record_scale (angles as recorded) (allowed [0.001, 100.0])
+  record_froude: false  # Froude-scale time too: periods x sqrt(record_scale), heave rates x sqrt(record_scale), angle rates / sqrt(record_scale) (allowed true or false)
 ship:  # Deck motion model and the default vessel (a ~30 m patrol boat, see docs/sea_and_ship.md).
   mode: vessel  # vessel: linear RAO response; direct: deck follows the surface (wave platform) (allowed one of 'vessel', 'direct')
   speed_kn: 8.0  # ship speed through the water (allowed [0.0, 40.0] kn)

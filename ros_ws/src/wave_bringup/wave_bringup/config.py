@@ -41,9 +41,9 @@ from wave_predictor.registry import (
 from wave_sim.actuator import ActuatorConfig
 from wave_sim.faults import FaultConfig
 from wave_sim.run_config import SimRunConfig
-from wave_sim.sea import SeaConfig
+from wave_sim.sea import SeaConfig, SeaError
 from wave_sim.sensor import SensorConfig
-from wave_sim.ship import ShipConfig
+from wave_sim.ship import DeckMotionModel, ShipConfig, ShipError
 from wave_sim.wave_platform import WavePlatformLimits
 from wave_sim.world import WorldConfig
 from wavecomp_common.config import (
@@ -442,7 +442,30 @@ def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
     if cfg.run.warmup_s >= cfg.run.duration_s:
         msg = f'run.warmup_s ({cfg.run.warmup_s}) must be shorter than run.duration_s ({cfg.run.duration_s})'
         raise ExperimentError(msg)
+    if cfg.sea.record_csv:
+        _check_record_span(cfg)
     return cfg
+
+
+def _check_record_span(cfg: ExperimentConfig) -> None:
+    """A run on a measured record must end inside it (past its end the deck would stand still)."""
+    try:
+        span = DeckMotionModel(cfg.sea, cfg.ship, cfg.run.seed).duration_s
+    except (SeaError, ShipError) as exc:
+        raise ExperimentError(f'sea.{exc}') from None
+    assert span is not None
+    # the predictor's horizon reads ahead of the run's end (the oracle reads the record there)
+    need = cfg.run.duration_s + cfg.predictor.horizon_s
+    if need > span:
+        froude = ' (Froude-scaled)' if cfg.sea.record_froude else ''
+        msg = (
+            f'run.duration_s: {cfg.run.duration_s:g} s plus the {cfg.predictor.horizon_s:g} s '
+            f'forecast horizon runs past the end of sea.record_csv: from sea.record_start_s '
+            f'{cfg.sea.record_start_s:g} s the record covers {span:.1f} s of sim time{froude}; '
+            f'allowed run.duration_s (0, {max(span - cfg.predictor.horizon_s, 0.0):.1f}] s, or '
+            f'an earlier sea.record_start_s'
+        )
+        raise ExperimentError(msg)
 
 
 def config_dict(cfg: ExperimentConfig) -> dict[str, Any]:

@@ -7,8 +7,13 @@ poses). Re-identification (fft_kalman's FFT, peak search, hand-over and DARE eve
 the amortised cost. The first ``--warmup-s`` (buffers filling) are not timed.
 
 The record is made of a deck model passed in (``deck_model``, as for predict-eval's synthetic
-records): ``wavecomp predict-bench`` passes the simulator's (wave_bringup.offline), which
-wave_predictor does not import.
+records): ``wavecomp predict-bench`` passes the simulator's (wave_bringup.offline), which the
+predictor package does not depend on; ``python -m wave_predictor.bench`` borrows it from
+wave_bringup when that is installed (the workspace), and says so otherwise.
+
+Every node predictor is timed by default (the built-ins and installed plugins, e.g. the oracle);
+each causal built-in has a target of 500 µs per sample on the mean (issue 18). The exit code is 1
+when one is missed.
 """
 
 from __future__ import annotations
@@ -20,10 +25,11 @@ import time
 import numpy as np
 
 from wave_predictor.evaluate import DeckModelFactory
-from wave_predictor.registry import make_predictor, predictor_spec
+from wave_predictor.registry import make_predictor, predictor_names, predictor_spec
 from wavecomp_common.config import ConfigError
 
-TARGET_US = {'fft_kalman': 500.0}
+#: per-sample target on the mean [µs] of the causal built-ins (issue 18: ≤ 0.5 ms at 100 Hz)
+TARGET_US = {name: 500.0 for name in ('fft_kalman', 'ar', 'ar_short', 'ar_ls', 'persistence')}
 
 
 def bench(
@@ -79,8 +85,18 @@ def bench(
 
 def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
     """``wavecomp predict-bench``: 0 when every target is met, 1 when one is missed, 2 on bad use."""
-    p = argparse.ArgumentParser(prog='wavecomp predict-bench', description=__doc__.split('\n')[0])
-    p.add_argument('--predictors', default='fft_kalman,ar,persistence,oracle')
+    p = argparse.ArgumentParser(
+        prog='wavecomp predict-bench',
+        description=__doc__.split('\n\n')[0],
+        epilog='Exit code: 0 every target met, 1 a target missed, 2 bad use.',
+    )
+    p.add_argument(
+        '--predictors',
+        default=None,
+        help='comma-separated names (default: every node predictor: '
+        + ','.join(predictor_names())
+        + ')',
+    )
     p.add_argument('--rate-hz', type=float, default=100.0)
     p.add_argument('--duration-s', type=float, default=180.0, help='timed span (after the warm-up)')
     p.add_argument('--warmup-s', type=float, default=60.0)
@@ -89,13 +105,19 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     p.add_argument('--seed', type=int, default=1, help='seed of the Beaufort-4 record (default 1)')
     args = p.parse_args(argv)
     if deck_model is None:
+        try:  # the workspace's simulator model, when installed (not a dependency of this package)
+            from wave_bringup.offline import deck_model
+        except ImportError:
+            deck_model = None
+    if deck_model is None:
         print(
             "error: the benchmark record needs the simulator's sea and ship model: run it as "
             '`wavecomp predict-bench` (wave_bringup gives it wave_sim\'s)',
             file=sys.stderr,
         )
         return 2
-    names = [n.strip() for n in args.predictors.split(',') if n.strip()]
+    given = args.predictors if args.predictors is not None else ','.join(predictor_names())
+    names = [n.strip() for n in given.split(',') if n.strip()]
     try:
         for name in names:
             predictor_spec(name)
@@ -133,3 +155,7 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
             f'{r["max_us"]:10.1f}{r["update_mean_us"]:11.1f}  {flag}'
         )
     return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -28,6 +28,8 @@ wave_predictor:
     sea.record_csv: ''
     sea.record_start_s: 0.0
     sea.record_column: heave_m
+    sea.record_scale: 1.0
+    sea.record_froude: false
     ship.mode: vessel
     ship.speed_kn: 8.0
     ship.heading_deg: 150.0

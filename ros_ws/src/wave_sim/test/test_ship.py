@@ -292,3 +292,33 @@ def test_record_mode_with_the_buoy_file():
     assert np.all(m[:, 1:] == 0.0)  # no roll/pitch columns -> 0
     # README: Welch peak period 12.0 s, half-hourly Tp 10.0-13.3 s
     assert 1 / 14.0 < model.dominant_frequency_hz < 1 / 9.0
+
+
+@pytest.mark.parametrize('froude', [False, True])
+def test_record_scale_and_froude_time(tmp_path, froude):
+    """λ scales heave (not angles); Froude also maps sim time t to record time t/√λ.
+
+    Checked against the unscaled model read at the mapped times (same splines, so to 1e-12),
+    and the rates against a central difference of the scaled motion (step 1e-4 s on a
+    0.5 s-sampled spline: truncation ~h²·|x'''| ≈ 1e-8).
+    """
+    p = tmp_path / 'deck.csv'
+    t = np.arange(0.0, 200.0, 0.5)
+    heave, roll = 0.9 * np.sin(0.5 * t), 1.5 * np.cos(0.4 * t)
+    np.savetxt(p, np.column_stack([t, heave, roll, 0 * t]), delimiter=',',
+               header='t_s,heave_m,roll_deg,pitch_deg', comments='')
+    lam = 0.25
+    raw = DeckMotionModel(SeaConfig(record_csv=str(p), record_start_s=20.0), ShipConfig(), 0)
+    sea = SeaConfig(record_csv=str(p), record_start_s=20.0, record_scale=lam, record_froude=froude)
+    model = DeckMotionModel(sea, ShipConfig(), 0)
+    k = 1.0 / np.sqrt(lam) if froude else 1.0  # record seconds per sim second
+    ts = np.linspace(0.0, 60.0, 301)
+    want = raw.motion(ts * k) * np.array([lam, 1.0, 1.0])
+    np.testing.assert_allclose(model.motion(ts), want, atol=1e-12)
+    np.testing.assert_allclose(model.elevation(ts), want[:, 0], atol=1e-12)
+    h = 1e-4
+    fd = (model.motion(ts + h) - model.motion(ts - h)) / (2 * h)
+    np.testing.assert_allclose(model.velocity(ts), fd, atol=1e-6)
+    assert model.duration_s == pytest.approx((t[-1] - 20.0) / k)
+    assert model.covers([0.0, model.duration_s - 1e-9]) and not model.covers(model.duration_s + 0.1)
+    assert model.dominant_frequency_hz == pytest.approx(raw.dominant_frequency_hz * k)

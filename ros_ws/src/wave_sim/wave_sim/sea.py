@@ -129,6 +129,18 @@ class SeaConfig:
     )
     record_start_s: float = param(0.0, 0.0, 1.0e7, 's', 'record time at sim time 0')
     record_column: str = param('heave_m', doc='record column used as heave')
+    record_scale: float = param(
+        1.0,
+        0.001,
+        100.0,
+        '',
+        'length scale applied to the record: heave x record_scale (angles as recorded)',
+    )
+    record_froude: bool = param(
+        False,
+        doc='Froude-scale time too: periods x sqrt(record_scale), heave rates x sqrt(record_scale), '
+        'angle rates / sqrt(record_scale)',
+    )
 
     def __post_init__(self) -> None:
         try:

@@ -40,6 +40,12 @@ column, roll/pitch from ``roll_deg``/``pitch_deg`` if present, else 0), cubic-sp
 at record time record_start_s + t; the vessel RAOs are NOT applied to a record (a buoy record is
 already a motion, not a wave input), in either mode. Past either end of the record the end value
 is held (zero rate); ``duration_s`` and ``covers(t)`` let a caller stop or warn.
+
+A record can be scaled to a platform (``sea.record_scale`` = λ): heave × λ, angles as recorded.
+With ``sea.record_froude`` time is Froude-scaled as well (a model basin's law: equal Froude
+number U/√(gL)), so sim time t reads record time record_start_s + t/√λ: periods × √λ, heave rates
+× √λ, accelerations × 1 (g is not scaled), angle rates / √λ. Without it only the amplitude changes:
+the periods stay the sea's, heave rates × λ.
 """
 
 from __future__ import annotations
@@ -193,11 +199,16 @@ class DeckMotionModel:
         self.record: MeasuredRecord | None = None
         self._interp: RecordInterpolator | None = None
         self.field: WaveField | None = None
+        self._time_rate, self._gain = 1.0, np.ones(3)
         if sea.record_csv:
             if field is not None:
                 raise ShipError('give either sea.record_csv or a wave field, not both')
             self.record = load_record(sea.record_csv, sea.record_column)
             self._interp = RecordInterpolator(self.record)
+            lam = sea.record_scale
+            # sim time t → record time record_start_s + t·time_rate; values × gain
+            self._time_rate = 1.0 / math.sqrt(lam) if sea.record_froude else 1.0
+            self._gain = np.array([lam, 1.0, 1.0])
             if not (self._interp.t0 <= sea.record_start_s < self._interp.t1):
                 msg = (
                     f'record_start_s: {sea.record_start_s!r} is outside the record '
@@ -272,8 +283,10 @@ class DeckMotionModel:
     def _evaluate(self, t: ArrayLike, rates: bool) -> np.ndarray:
         tt = np.asarray(t, dtype=float)
         if self._interp is not None:
-            tr = tt + self.sea.record_start_s
-            return self._interp.rates(tr) if rates else self._interp.values(tr)
+            tr = self._record_time(tt)
+            if rates:
+                return self._interp.rates(tr) * (self._gain * self._time_rate)
+            return self._interp.values(tr) * self._gain
         flat = tt.ravel()
         if self.ship.mode == 'vessel':
             c = self._coef * (1j * self.encounter_omegas[:, None]) if rates else self._coef
@@ -306,7 +319,7 @@ class DeckMotionModel:
         """
         tt = np.asarray(t, dtype=float)
         if self._interp is not None:
-            return self._interp.values(tt + self.sea.record_start_s)[..., 0]
+            return self._interp.values(self._record_time(tt))[..., 0] * self._gain[0]
         c = self.field.amplitudes.astype(complex)[:, None]
         return self._harmonic(tt.ravel(), c).reshape(tt.shape)
 
@@ -316,18 +329,22 @@ class DeckMotionModel:
         u = self.ship.speed_mps if self._interp is None else 0.0
         return u * tt * math.cos(self.heading_rad), u * tt * math.sin(self.heading_rad)
 
+    def _record_time(self, t: np.ndarray) -> np.ndarray:
+        """Record time [s] of sim times t [s]: record_start_s + t·time_rate (Froude: 1/√λ)."""
+        return self.sea.record_start_s + t * self._time_rate
+
     def covers(self, t: ArrayLike) -> bool:
         """False if some t falls outside the measured record (always True for a synthetic sea)."""
         if self._interp is None:
             return True
-        return self._interp.covers(np.asarray(t, dtype=float) + self.sea.record_start_s)
+        return self._interp.covers(self._record_time(np.asarray(t, dtype=float)))
 
     @property
     def duration_s(self) -> float | None:
         """Longest sim time a record covers from record_start_s [s]; None for a synthetic sea."""
         if self._interp is None:
             return None
-        return self._interp.t1 - self.sea.record_start_s
+        return (self._interp.t1 - self.sea.record_start_s) / self._time_rate
 
     # ------------------------------------------------------------------ dominant frequency
     def _response_gain(
@@ -350,7 +367,8 @@ class DeckMotionModel:
         the field band) is mapped to |ω_e| exactly (bins of 0.005 rad/s, Jacobian implicit, see
         :func:`_peak_of_mapped_spectrum`), peak bin refined by a parabola; a calm sea uses the
         unit-Hs shape. Field built from arrays: the
-        component of largest heave response. Record: Welch peak of the first hour of heave.
+        component of largest heave response. Record: Welch peak of the first hour of heave, in sim time
+        (Froude-scaled: × 1/√λ).
         """
         if self._interp is not None:
             t0 = self.sea.record_start_s
@@ -359,7 +377,7 @@ class DeckMotionModel:
             tt = np.arange(t0, t1, 1.0 / fs)
             x = self._interp.values(tt)[:, 0]
             f, p = welch(x - x.mean(), fs=fs, nperseg=min(512, x.size))
-            return float(f[1:][np.argmax(p[1:])])
+            return float(f[1:][np.argmax(p[1:])]) * self._time_rate
         f = self.field
         assert f is not None
         try:

@@ -86,6 +86,13 @@ class WaveSimNode(Node):
         self.physics_dt = 1.0 / self.world_cfg.physics_hz
 
         self.model = DeckMotionModel(self.sea, self.ship, self.sim.seed)
+        span = self.model.duration_s
+        if span is not None and (self.sim.duration_s == 0.0 or self.sim.duration_s > span):
+            msg = (
+                f'sim.duration_s: {self.sim.duration_s:g} s runs past the end of sea.record_csv '
+                f'({span:.1f} s of sim time from sea.record_start_s); allowed (0, {span:.1f}] s'
+            )
+            raise SimError(msg)
         self.step_target = HeaveStep(self.sim.step_height_m, self.sim.step_time_s)
         self.sensor = MotionSensor(
             self.sensor_cfg, dt_ctrl, self.sim.seed + 1, truth_dt_s=self.physics_dt
