@@ -305,8 +305,13 @@ def test_record_scale_and_froude_time(tmp_path, froude):
     p = tmp_path / 'deck.csv'
     t = np.arange(0.0, 200.0, 0.5)
     heave, roll = 0.9 * np.sin(0.5 * t), 1.5 * np.cos(0.4 * t)
-    np.savetxt(p, np.column_stack([t, heave, roll, 0 * t]), delimiter=',',
-               header='t_s,heave_m,roll_deg,pitch_deg', comments='')
+    np.savetxt(
+        p,
+        np.column_stack([t, heave, roll, 0 * t]),
+        delimiter=',',
+        header='t_s,heave_m,roll_deg,pitch_deg',
+        comments='',
+    )
     lam = 0.25
     raw = DeckMotionModel(SeaConfig(record_csv=str(p), record_start_s=20.0), ShipConfig(), 0)
     sea = SeaConfig(record_csv=str(p), record_start_s=20.0, record_scale=lam, record_froude=froude)
