@@ -119,3 +119,28 @@ def test_every_import_inside_a_function_says_why_it_is_lazy() -> None:
                     if '# lazy:' not in text:
                         unexplained.append(f'{name}:{node.lineno}')
     assert unexplained == []
+
+
+@pytest.mark.parametrize(
+    'module', ['wave_predictor', 'wave_bringup', 'wave_bringup.offline', 'wave_bringup.cli']
+)
+def test_blas_runs_one_thread_in_the_tools_and_nodes(module: str) -> None:
+    """Importing the predictor package or the tools pins OpenBLAS to one thread before numpy
+    loads (tiny matrices: a second thread only contends); read back from OpenBLAS itself."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        f'import ctypes, glob, os, sys\nimport {module}\nimport numpy\n'
+        "libs = glob.glob(os.path.join(os.path.dirname(numpy.__file__), '..', 'numpy.libs', '*openblas*'))\n"
+        'lib = ctypes.CDLL(libs[0])\n'
+        "f = next(getattr(lib, n) for n in ('scipy_openblas_get_num_threads64_', "
+        "'openblas_get_num_threads64_', 'openblas_get_num_threads') if hasattr(lib, n))\n"
+        'print(f())\n'
+    )
+    env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
+    out = subprocess.run(
+        [sys.executable, '-c', code], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == '1', out.stderr

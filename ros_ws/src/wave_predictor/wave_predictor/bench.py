@@ -8,8 +8,7 @@ the amortised cost. The first ``--warmup-s`` (buffers filling) are not timed.
 
 The record is made of a deck model passed in (``deck_model``, as for predict-eval's synthetic
 records): ``wavecomp predict-bench`` passes the simulator's (wave_bringup.offline), which the
-predictor package does not depend on; ``python -m wave_predictor.bench`` borrows it from
-wave_bringup when that is installed (the workspace), and says so otherwise.
+predictor package does not import; ``python -m wave_predictor.bench`` alone says so and exits 2.
 
 Every node predictor is timed by default (the built-ins and installed plugins, e.g. the oracle);
 each causal built-in has a target of 500 µs per sample on the mean (issue 18). The exit code is 1
@@ -104,11 +103,6 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     p.add_argument('--path-dt-s', type=float, default=0.02)
     p.add_argument('--seed', type=int, default=1, help='seed of the Beaufort-4 record (default 1)')
     args = p.parse_args(argv)
-    if deck_model is None:
-        try:  # the workspace's simulator model, when installed (not a dependency of this package)
-            from wave_bringup.offline import deck_model
-        except ImportError:
-            deck_model = None
     if deck_model is None:
         print(
             "error: the benchmark record needs the simulator's sea and ship model: run it as "
