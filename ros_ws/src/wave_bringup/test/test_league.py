@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wave_bringup.league import SNR_DB, jonswap_record, run_record, table
+from wave_bringup.league import SNR_DB, TOLERANCE, jonswap_record, run_record, summary, table
 
 
 def test_jonswap_record_has_the_stated_noise_and_a_noise_free_truth() -> None:
@@ -28,3 +28,31 @@ def test_run_record_scores_each_predictor_and_the_table_shows_them() -> None:
     assert ref[0] < p[0]  # an AR fitted on the sea beats "no change" a quarter second ahead
     text = table(res)
     assert 'persistence' in text and 'ls_ar_ref@input' in text and rec.source in text
+
+
+def _res(seed: int, fk: list[float], ar: list[float], ref: list[float], pers: list[float]) -> dict:
+    return {
+        'record': f'JONSWAP γ=1 at 4 Hz, 30 dB SNR, seed {seed}',
+        'horizons_s': [0.25, 5.0],
+        'nrmse': {'fft_kalman': fk, 'ar': ar, 'persistence': pers, 'ls_ar_ref': ref},
+        'cost_us': {},
+    }
+
+
+def test_summary_takes_the_worst_seed_and_flags_each_check() -> None:
+    good = _res(1, [0.2, 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])
+    # seed 2: the best causal (ar) behind the reference by more than the tolerance at 5 s
+    behind = _res(2, [0.2, 0.9], [0.1, 0.6 + 2 * TOLERANCE], [0.11, 0.6], [0.3, 1.5])
+    text, ok = summary([good])
+    assert ok and 'MISSED' not in text and '(1 seed)' in text
+    text, ok = summary([good, behind])
+    assert not ok and '(2 seeds)' in text
+    line5 = next(ln for ln in text.splitlines() if ln.strip().startswith('5 s'))
+    assert 'MISSED' in line5 and f'{(0.6 + 2 * TOLERANCE) / 0.6:.3f}' in line5
+    # within the tolerance behind: still met; fft_kalman above 1 or not below persistence: missed
+    near = _res(3, [0.2, 0.9], [0.1, 0.6 + TOLERANCE / 2], [0.11, 0.6], [0.3, 1.5])
+    assert summary([good, near])[1]
+    assert not summary([_res(1, [0.2, 1.0 + 2 * TOLERANCE], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])])[
+        1
+    ]
+    assert not summary([_res(1, [0.3, 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])])[1]

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from wave_bringup import offline
+from wave_predictor import bench
 from wave_sim.sea import SeaConfig
 from wave_sim.ship import DeckMotionModel, ShipConfig
 
@@ -49,9 +50,39 @@ def test_filter_report_runs_on_the_simulator_s_fig8_record(tmp_path: Path) -> No
 def test_predict_bench_prints_a_row_per_predictor(capsys: pytest.CaptureFixture[str]) -> None:
     """A short bench (the figures are timings: only their presence and sign are checked)."""
     args = ['--predictors', 'persistence,oracle', '--duration-s', '6', '--warmup-s', '2']
-    assert offline.predict_bench_main(args) == 0  # no target for these two
-    rows = {ln.split()[0]: ln.split()[1:] for ln in capsys.readouterr().out.splitlines()[2:]}
+    rc = offline.predict_bench_main(args)
+    out = capsys.readouterr().out
+    rows = {ln.split()[0]: ln.split()[1:] for ln in out.splitlines()[2:]}
     assert set(rows) == {'persistence', 'oracle'}
     assert all(float(v) > 0.0 for v in rows['oracle'][:6])
+    assert 'OK' in rows['persistence'] or 'MISSED' in rows['persistence']  # it has a target
+    assert len(rows['oracle']) == 6  # and the oracle none
+    assert rc == (1 if 'MISSED' in out else 0)  # the exit code follows the targets
     assert offline.predict_bench_main(['--predictors', 'nope']) == 2
     assert 'nope' in capsys.readouterr().err
+
+
+def test_the_bench_times_a_record_without_the_simulator(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--record: a CSV (here 2 channels at 10 Hz) resampled to --rate-hz; the oracle left out."""
+    t = np.arange(0.0, 40.0, 0.1)
+    f = tmp_path / 'rec.csv'
+    np.savetxt(
+        f,
+        np.column_stack([t, np.sin(t), np.cos(0.7 * t)]),
+        delimiter=',',
+        header='t_s,heave_m,roll_deg',
+        comments='',
+    )
+    args = ['--record', str(f), '--rate-hz', '20', '--warmup-s', '10', '--duration-s', '20']
+    rc = bench.main([*args, '--predictors', 'persistence,oracle'])
+    out = capsys.readouterr().out
+    assert rc in (0, 1)
+    assert '2 channels: heave_m, roll_deg, resampled from 10 Hz' in out
+    assert '20 s timed after 10 s' in out
+    assert 'left out, they need the simulator' in out and 'oracle' in out
+    rows = [ln.split()[0] for ln in out.splitlines() if ln.startswith(('persistence', 'oracle'))]
+    assert rows == ['persistence']
+    assert bench.main(['--predictors', 'persistence']) == 2  # no record and no simulator model
+    assert '--record' in capsys.readouterr().err

@@ -14,6 +14,12 @@ warm-up, and the training record of ``ls_ar_ref``, the frozen least-squares AR(3
 ``ls_ar_ref@input`` is the same reference fitted on the record's own grid (up to 20 Hz) instead
 of the 2 Hz grid the project's ARs use: the stronger bar. Prints one table per record (NRMSE =
 RMSE / std of the truth; 1.0 is forecasting the mean) and ``--json`` writes them.
+
+With several ``--seeds`` every synthetic record is drawn once per seed, and a closing summary
+gives, per record and horizon, the worst over the seeds of issue 18's acceptance figures: the
+best causal predictor over each reference, fft_kalman over persistence, and fft_kalman's NRMSE.
+The exit code is 1 when one of them misses (best causal > ``ls_ar_ref``, fft_kalman ≥
+persistence or fft_kalman > 1.0 beyond the stated tolerance), so a campaign script can gate on it.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from wave_bringup.matrix import parse_seeds
 from wave_predictor.evaluate import (
     EvalError,
     Record,
@@ -49,6 +56,10 @@ PREDICTORS = (
     'ls_ar_ref@input',
 )
 SNR_DB = 30.0
+REFERENCES = ('ls_ar_ref', 'ls_ar_ref@input')
+#: NRMSE tolerance of the acceptance checks: the scores of a second half of 900 s (or 8.7 h of
+#: buoy) move by about this much between seeds of the same sea at the long horizons
+TOLERANCE = 0.005
 
 
 def jonswap_record(gamma: float, rate_hz: float, duration_s: float, seed: int) -> Record:
@@ -98,6 +109,63 @@ def table(res: dict[str, Any]) -> str:
     return '\n'.join(lines)
 
 
+def summary(results: list[dict[str, Any]]) -> tuple[str, bool]:
+    """The acceptance figures per record kind and horizon, worst over the seeds; (text, all met).
+
+    Columns: best causal / ls_ar_ref, best causal / ls_ar_ref@input (when scored), fft_kalman /
+    persistence, fft_kalman's NRMSE. A record kind is the record's name without its seed.
+    """
+    kinds: dict[str, list[dict[str, Any]]] = {}
+    for res in results:
+        kinds.setdefault(str(res['record']).split(', seed')[0], []).append(res)
+    lines = [
+        'acceptance (issue 18), worst over the seeds: best causal / ls_ar_ref [/ @input], '
+        'fft_kalman / persistence, fft_kalman NRMSE',
+    ]
+    ok = True
+    for kind, group in kinds.items():
+        hs = group[0]['horizons_s']
+        lines.append(f'{kind} ({len(group)} seed{"s" if len(group) > 1 else ""})')
+        for j, h in enumerate(hs):
+            worst: dict[str, float] = {}
+            for res in group:
+                nr = res['nrmse']
+                causal = [v[j] for k, v in nr.items() if k not in REFERENCES]
+                best = min(causal) if causal else float('nan')
+                for ref in REFERENCES:
+                    if ref in nr:
+                        worst[ref] = max(
+                            worst.get(ref, -np.inf),
+                            best - nr[ref][j],
+                        )
+                        worst[ref + ' ratio'] = max(
+                            worst.get(ref + ' ratio', 0.0), best / nr[ref][j]
+                        )
+                if 'fft_kalman' in nr:
+                    fk = nr['fft_kalman'][j]
+                    worst['fk'] = max(worst.get('fk', -np.inf), fk)
+                    if 'persistence' in nr:
+                        worst['fk/p'] = max(worst.get('fk/p', 0.0), fk / nr['persistence'][j])
+            cells = [f'  {h:>6.3g} s']
+            if 'ls_ar_ref' in worst:
+                miss = worst['ls_ar_ref'] > TOLERANCE
+                ok &= not miss
+                cells.append(f'{worst["ls_ar_ref ratio"]:.3f}{" MISSED" if miss else ""}')
+            if 'ls_ar_ref@input' in worst:
+                cells.append(f'/ {worst["ls_ar_ref@input ratio"]:.3f}')
+            if 'fk/p' in worst:
+                miss = worst['fk/p'] >= 1.0
+                ok &= not miss
+                cells.append(f'fk/p {worst["fk/p"]:.3f}{" MISSED" if miss else ""}')
+            if 'fk' in worst:
+                miss = worst['fk'] > 1.0 + TOLERANCE
+                ok &= not miss
+                cells.append(f'fk {worst["fk"]:.3f}{" MISSED" if miss else ""}')
+            lines.append('  '.join(cells))
+    lines.append(f'tolerance {TOLERANCE} NRMSE; ' + ('every check met' if ok else 'a check MISSED'))
+    return '\n'.join(lines), ok
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         prog='wavecomp predict-league',
@@ -106,15 +174,26 @@ def main(argv: list[str] | None = None) -> int:
         'second half of each record.',
     )
     p.add_argument('--duration', type=float, default=1800.0, help='synthetic records [s]')
-    p.add_argument('--seed', type=int, default=1, help='seed of the synthetic seas (default 1)')
+    p.add_argument(
+        '--seeds',
+        '--seed',
+        default='1',
+        help='seeds of the synthetic seas: 1, 1-3 or 1,4,7 (default 1); with more than one, a '
+        'closing summary takes the worst over them',
+    )
     p.add_argument('--rates', default='1,4,20', help='synthetic sample rates [Hz]')
     p.add_argument('--gammas', default='1,3.3', help='JONSWAP peak enhancement factors')
     p.add_argument('--buoy', type=Path, default=BUOY, help='the buoy CSV (default %(default)s)')
     p.add_argument('--buoy-samples', type=int, default=40000, help='buoy samples used (0: all)')
     p.add_argument('--predictors', default=','.join(PREDICTORS), help='comma-separated')
     p.add_argument('--json', type=Path, help='write every table here')
+    p.epilog = 'Exit code: 0 every acceptance check met, 1 one missed, 2 bad arguments.'
     args = p.parse_args(argv)
     predictors = [s for s in args.predictors.split(',') if s]
+    try:
+        seeds = parse_seeds(args.seeds)
+    except ValueError as exc:
+        p.error(str(exc))
     results = []
     t0 = time.monotonic()
     if args.buoy.exists():
@@ -131,15 +210,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f'(no buoy record at {args.buoy}: skipped)', file=sys.stderr)
     for gamma in (float(g) for g in args.gammas.split(',')):
         for rate in (float(r) for r in args.rates.split(',')):
-            rec = jonswap_record(gamma, rate, args.duration, args.seed)
-            first = 0.25 if rate >= 4.0 else 1.0 / rate  # one sample below 4 Hz
-            hs = sorted({first, *(h for h in (0.5, 1.0, 2.0, 3.0, 5.0) if h > first)})
-            results.append(run_record(rec, hs, 'interp', predictors))
-            print(table(results[-1]) + '\n', flush=True)
+            for seed in seeds:
+                rec = jonswap_record(gamma, rate, args.duration, seed)
+                first = 0.25 if rate >= 4.0 else 1.0 / rate  # one sample below 4 Hz
+                hs = sorted({first, *(h for h in (0.5, 1.0, 2.0, 3.0, 5.0) if h > first)})
+                results.append(run_record(rec, hs, 'interp', predictors))
+                print(table(results[-1]) + '\n', flush=True)
+    text, ok = summary(results)
+    print(text)
     print(f'({time.monotonic() - t0:.0f} s)')
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
-    return 0
+    return 0 if ok else 1
 
 
 if __name__ == '__main__':

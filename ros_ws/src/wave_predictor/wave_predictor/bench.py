@@ -8,7 +8,8 @@ the amortised cost. The first ``--warmup-s`` (buffers filling) are not timed.
 
 The record is made of a deck model passed in (``deck_model``, as for predict-eval's synthetic
 records): ``wavecomp predict-bench`` passes the simulator's (wave_bringup.offline), which the
-predictor package does not import; ``python -m wave_predictor.bench`` alone says so and exits 2.
+predictor package does not import. ``--record FILE`` times on a CSV or bag record instead, which
+needs no simulator: ``python -m wave_predictor.bench --record heave.csv``.
 
 Every node predictor is timed by default (the built-ins and installed plugins, e.g. the oracle);
 each causal built-in has a target of 500 µs per sample on the mean (issue 18). The exit code is 1
@@ -20,10 +21,17 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
-from wave_predictor.evaluate import DeckModelFactory
+from wave_predictor.evaluate import (
+    DeckModelFactory,
+    EvalError,
+    load_input,
+    resample,
+    truncate,
+)
 from wave_predictor.registry import make_predictor, predictor_names, predictor_spec
 from wavecomp_common.config import ConfigError
 
@@ -31,31 +39,34 @@ from wavecomp_common.config import ConfigError
 TARGET_US = {name: 500.0 for name in ('fft_kalman', 'ar', 'ar_short', 'ar_ls', 'persistence')}
 
 
-def bench(
+def time_predictors(
     names: list[str],
-    deck_model: DeckModelFactory,
-    rate_hz: float = 100.0,
-    duration_s: float = 180.0,
-    warmup_s: float = 60.0,
+    t: np.ndarray,
+    y: np.ndarray,
+    warmup_s: float,
     horizon_s: float = 1.0,
     path_dt_s: float = 0.02,
-    seed: int = 1,
+    model: Any = None,
 ) -> dict[str, dict[str, float]]:
     """{name: {mean_us, best_block_us, p50_us, p99_us, max_us, update_mean_us}} per sample.
 
-    ``best_block_us`` is the lowest mean over six equal blocks of the timed span (each still
-    amortises its re-identifications): the figure least disturbed by other load on a shared
-    machine; ``mean_us`` is over the whole span. The record: ``deck_model('beaufort_4', seed,
-    'vessel')`` (:data:`~wave_predictor.evaluate.DeckModelFactory`).
+    Streams the record (t (n,) uniform [s], y (n, m)) through each predictor: ``update()`` then
+    ``predict()`` of the Path's horizons, timing samples after ``warmup_s``. ``best_block_us``
+    is the lowest mean over six equal blocks of the timed span (each still amortises its
+    re-identifications): the figure least disturbed by other load on a shared machine;
+    ``mean_us`` is over the whole span. ``model`` is given to predictors that read it (the
+    oracle); without one they are left out.
     """
-    model = deck_model('beaufort_4', int(seed), 'vessel')
-    dt = 1.0 / rate_hz
-    t = np.arange(int(round((warmup_s + duration_s) * rate_hz))) * dt
-    y = np.asarray(model.motion(t), dtype=float)
+    dt = float(np.median(np.diff(t)))
     hs = np.arange(int(round(horizon_s / path_dt_s)) + 1) * path_dt_s
-    n_warm = int(round(warmup_s * rate_hz))
+    n_warm = int(round(warmup_s / dt))
+    if t.size - n_warm < 6:
+        msg = f'the record has {t.size} samples: too few to time after a {warmup_s:g} s warm-up'
+        raise ConfigError(msg)
     out: dict[str, dict[str, float]] = {}
     for name in names:
+        if predictor_spec(name).needs_model and model is None:
+            continue
         extra = {'model': model} if predictor_spec(name).needs_model else {}
         pred = make_predictor(name, dt, **extra)
         cost = np.empty(t.size - n_warm)
@@ -82,6 +93,40 @@ def bench(
     return out
 
 
+def bench(
+    names: list[str],
+    deck_model: DeckModelFactory,
+    rate_hz: float = 100.0,
+    duration_s: float = 180.0,
+    warmup_s: float = 60.0,
+    horizon_s: float = 1.0,
+    path_dt_s: float = 0.02,
+    seed: int = 1,
+) -> dict[str, dict[str, float]]:
+    """:func:`time_predictors` on ``deck_model('beaufort_4', seed, 'vessel')`` sampled at
+    ``rate_hz`` for ``warmup_s + duration_s`` (:data:`~wave_predictor.evaluate.DeckModelFactory`)."""
+    model = deck_model('beaufort_4', int(seed), 'vessel')
+    t = np.arange(int(round((warmup_s + duration_s) * rate_hz))) / rate_hz
+    y = np.asarray(model.motion(t), dtype=float)
+    return time_predictors(names, t, y, warmup_s, horizon_s, path_dt_s, model=model)
+
+
+def record_samples(
+    path: str, rate_hz: float, duration_s: float
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """(t, y, description) of a CSV or bag record, linearly resampled to ``rate_hz`` when its own
+    rate differs by more than 1 %, cut to ``duration_s`` from its start."""
+    rec = load_input(path)
+    own = 1.0 / rec.sample_dt_s
+    rec = truncate(rec, int(duration_s * own) + 2)  # before resampling: a day at 100 Hz is 8.6 M
+    what = f'{path} ({len(rec.names)} channel{"s" if len(rec.names) > 1 else ""}: {", ".join(rec.names)}'
+    if abs(own - rate_hz) > 0.01 * rate_hz:
+        rec = resample(rec, rate_hz)
+        what += f', resampled from {own:.4g} Hz'
+    n = min(rec.t_s.size, int(round(duration_s * rate_hz)))
+    return rec.t_s[:n] - rec.t_s[0], rec.y[:n], what + ')'
+
+
 def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = None) -> int:
     """``wavecomp predict-bench``: 0 when every target is met, 1 when one is missed, 2 on bad use."""
     p = argparse.ArgumentParser(
@@ -102,14 +147,15 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     p.add_argument('--horizon-s', type=float, default=1.0)
     p.add_argument('--path-dt-s', type=float, default=0.02)
     p.add_argument('--seed', type=int, default=1, help='seed of the Beaufort-4 record (default 1)')
+    p.add_argument(
+        '--record',
+        metavar='CSV_OR_BAG',
+        help="time on this record instead of the simulator's Beaufort-4 deck (a CSV as predict-eval "
+        'reads it, or a bag): resampled to --rate-hz, its own channels; the oracle, which needs '
+        "the simulator's model, is left out. Works without the simulator (python -m "
+        'wave_predictor.bench --record F)',
+    )
     args = p.parse_args(argv)
-    if deck_model is None:
-        print(
-            "error: the benchmark record needs the simulator's sea and ship model: run it as "
-            '`wavecomp predict-bench` (wave_bringup gives it wave_sim\'s)',
-            file=sys.stderr,
-        )
-        return 2
     given = args.predictors if args.predictors is not None else ','.join(predictor_names())
     names = [n.strip() for n in given.split(',') if n.strip()]
     try:
@@ -118,21 +164,42 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     except ConfigError as exc:
         print(f'error: --predictors: {exc}', file=sys.stderr)
         return 2
-    res = bench(
-        names,
-        deck_model,
-        args.rate_hz,
-        args.duration_s,
-        args.warmup_s,
-        args.horizon_s,
-        args.path_dt_s,
-        args.seed,
-    )
+    if args.record is None and deck_model is None:
+        print(
+            "error: the default benchmark record needs the simulator's sea and ship model: run "
+            "`wavecomp predict-bench` (wave_bringup gives it wave_sim's), or give --record CSV",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        if args.record is not None:
+            t, y, what = record_samples(args.record, args.rate_hz, args.warmup_s + args.duration_s)
+            res = time_predictors(names, t, y, args.warmup_s, args.horizon_s, args.path_dt_s)
+            left = [n for n in names if n not in res]
+        else:
+            assert deck_model is not None
+            res = bench(
+                names,
+                deck_model,
+                args.rate_hz,
+                args.duration_s,
+                args.warmup_s,
+                args.horizon_s,
+                args.path_dt_s,
+                args.seed,
+            )
+            what, left = f'the Beaufort-4 deck, seed {args.seed} (3 channels)', []
+    except (ConfigError, EvalError) as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     n_h = int(round(args.horizon_s / args.path_dt_s)) + 1
+    timed = (t.size / args.rate_hz - args.warmup_s) if args.record is not None else args.duration_s
     print(
-        f'per-sample cost, {args.rate_hz:g} Hz input, 3 channels, update + predict({n_h} horizons), '
-        f'{args.duration_s:g} s timed after {args.warmup_s:g} s warm-up (amortised incl. re-identification)'
+        f'per-sample cost, {args.rate_hz:g} Hz input, {what}, update + predict({n_h} horizons), '
+        f'{timed:g} s timed after {args.warmup_s:g} s warm-up (amortised incl. re-identification)'
     )
+    if left:
+        print(f'(left out, they need the simulator\'s model: {", ".join(left)})')
     print(
         f'{"predictor":<12}{"mean us":>10}{"best blk":>10}{"p50 us":>10}{"p99 us":>10}{"max us":>10}'
         f'{"update us":>11}  target (on mean)'
