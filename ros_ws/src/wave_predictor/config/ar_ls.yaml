@@ -19,6 +19,7 @@ wave_predictor:
     memory_s: 1800.0
     refit_period_s: 10.0
     ridge_rel: 1.0e-08
+    pairs_per_lag: 10.0
     max_horizon_s: 5.0
     clip_sigma: 6.0
     n_interp_past: 4

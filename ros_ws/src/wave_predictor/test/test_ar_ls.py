@@ -87,3 +87,52 @@ def test_is_registered_with_the_shrink() -> None:
     p = make_predictor('ar_ls', 0.05)
     assert isinstance(p, SkillShrink) and p.name == 'ar_ls' and p.order == 600
     assert isinstance(make_predictor('ar_ls', 0.05, shrink=False), ArLsPredictor)
+
+
+def _sea(seed: int, rate_hz: float, duration_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """40 seeded random-phase components over 0.08-0.3 Hz plus 3 % white noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(duration_s * rate_hz)) / rate_hz
+    f = rng.uniform(0.08, 0.3, 40)
+    x = np.sin(2 * np.pi * f[:, None] * t + rng.uniform(0, 2 * np.pi, 40)[:, None]).sum(axis=0)
+    return t, x + 0.03 * x.std() * rng.normal(size=t.size)
+
+
+def test_the_order_grows_with_the_data() -> None:
+    """Each refit uses the largest of p, p/2, p/4, ... with 10 pairs per lag (no forgetting to
+    speak of, so the effective number of pairs is the count)."""
+    t, x = _sea(4, 20.0, 90.0)
+    cfg = ArLsConfig(order_s=30.0, memory_s=1e6, refit_period_s=0.05, shrink=False)
+    p = ArLsPredictor(0.05, cfg)
+    assert p.order == 600 and p.candidate_orders == [600, 300, 150, 75, 37, 18, 9, 4, 2]
+    seen = []
+    for tk, v in zip(t, x):
+        p.update(tk, np.array([v]))
+        if p.selected_order:
+            n, n_eff = p.stats()['n_ls'], p.n_effective
+            assert n * (1.0 - 1e-6) < n_eff <= n * (1.0 + 1e-12)  # memory 1e6 s: all but equal
+            seen.append((n, p.selected_order))
+            fits = [q for q in p.candidate_orders if 10 * q <= n_eff] or [2]  # first: 20 pairs
+            assert p.selected_order == max(fits)
+            assert np.all(p.coefficients[0, p.selected_order :] == 0.0)
+    # 1200 pairs after the 30 s history: 75 lags (150 would need 1500)
+    assert seen[0][1] == 2 and seen[-1] == (1800 - 605 + 1, 75)  # 90 s at 20 Hz, 605 of history
+    fixed = ArLsPredictor(0.05, ArLsConfig(pairs_per_lag=0.0, memory_s=1e6, shrink=False))
+    assert fixed.candidate_orders == [600]
+
+
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_a_short_record_is_better_forecast_with_the_order_it_supports(seed: int) -> None:
+    """120 s at 20 Hz: 600 lags fitted on 1800 pairs or fewer interpolate the noise; the grown
+    order forecasts 0.25 s ahead better over the last 40 s (the closed loop's case)."""
+    t, x = _sea(seed, 20.0, 120.0)
+    score = {}
+    for ppl in (10.0, 0.0):
+        p = ArLsPredictor(0.05, ArLsConfig(pairs_per_lag=ppl, shrink=False))
+        err = []
+        for k, (tk, v) in enumerate(zip(t, x)):
+            p.update(tk, np.array([v]))
+            if tk >= 80.0 and k + 5 < t.size:
+                err.append(p.predict(np.array([0.25]))[0, 0] - x[k + 5])
+        score[ppl] = float(np.sqrt(np.mean(np.square(err))) / x.std())
+    assert score[10.0] < score[0.0], score
