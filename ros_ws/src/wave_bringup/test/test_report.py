@@ -22,6 +22,7 @@ import pytest
 import yaml
 
 from wave_bringup.landing import LandingLimits
+from wave_bringup.report.analysis import prediction_metrics
 
 LAG_S = 0.08  #: lag of the synthetic controller's deck estimate [s]
 PRED_ERR = 0.05  #: synthetic prediction error std at the end of the horizon, × std(deck)
@@ -505,3 +506,23 @@ def test_real_run_report_is_rebuilt_from_the_bag(real_run: Path) -> None:
     for s in (first_summary, second_summary):
         s.pop('render_wall_s')
     assert first_summary == second_summary
+
+
+def test_nrmse_is_undefined_for_a_dof_the_deck_does_not_move_in() -> None:
+    """A heave-only record (the buoy): roll and pitch are exactly 0, so their NRMSE is NaN, not
+    error / 0; the heave NRMSE is the error's RMS over the truth's std."""
+    t = np.arange(0.0, 60.0, 0.02)
+    true = np.zeros((t.size, 6))
+    true[:, 2] = 0.3 * np.sin(0.6 * t)
+    lead = 0.2
+    pred = np.zeros((t.size, 21, 6))
+    pred[:, :, 2] = 0.3 * np.sin(0.6 * (t[:, None] + np.arange(21) * 0.05)) + 0.003
+    pred[:, :, 3:5] = 1e-4  # forecast noise on the angles the deck never has
+    s = {'true_t': t, 'true': true, 'pred_t': t, 'pred': pred, 'pred_dt': np.array([0.05])}
+    out = prediction_metrics(s, warmup_s=10.0, lead_s=lead, input_delay_s=0.0)
+    assert math.isnan(out['nrmse']['roll']) and math.isnan(out['nrmse']['pitch'])
+    keep = (t >= 10.0) & (t + lead <= t[-1])
+    sd = np.std(0.3 * np.sin(0.6 * (t[keep] + lead)))
+    # the Path pose at 0.2 s is the 4th (exact on the grid): error 3 mm plus the interpolation of
+    # the truth between 20 ms samples (< 1e-5 m), so the NRMSE is 0.003 / sd to 1 %
+    assert out['nrmse']['heave'] == pytest.approx(0.003 / sd, rel=0.01)

@@ -115,7 +115,9 @@ def prediction_metrics(
         err = at_lead[keep, i] - truth
         out['rmse'][f'{name}_{unit}'] = _rms(err) * scale
         sd = float(np.std(truth))
-        out['nrmse'][name] = _rms(err) / sd if sd > 0 else float('nan')
+        # undefined for a DOF the deck does not move in (a heave-only record: its roll and pitch
+        # are exactly 0 and their NRMSE was 1e16), as for the reduction above
+        out['nrmse'][name] = _rms(err) / sd if sd * scale > 1e-6 else float('nan')
     return out
 
 
