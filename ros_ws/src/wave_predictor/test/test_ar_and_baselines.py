@@ -58,6 +58,28 @@ def test_multi_step_forecast_is_the_conditional_mean() -> None:
     assert f[0] @ phi == pytest.approx(want)
 
 
+@pytest.mark.parametrize(('p', 'k'), [(2, 4), (38, 8), (100, 101), (600, 30)])
+def test_forecast_matrix_equals_the_recursion_run_forward(p: int, k: int) -> None:
+    """The closed form (impulse response × Hankel) against the AR recursion iterated on its own
+    outputs, for 3 channels of seeded stable-ish coefficients (relative 1e-10: round-off of
+    K ≤ 101 accumulated steps)."""
+    rng = np.random.default_rng(p)
+    a = rng.normal(size=(3, p)) * 0.3 / p
+    a[:, 0] += 1.5
+    a[:, 1] -= 0.7
+    phi = rng.normal(size=(3, p))
+    f = forecast_matrix(a, k)
+    assert f.shape == (3, k, p)
+    for c in range(3):
+        reg = list(phi[c])
+        want = []
+        for _ in range(k):
+            v = float(a[c] @ np.array(reg[:p]))
+            want.append(v)
+            reg.insert(0, v)
+        np.testing.assert_allclose(f[c] @ phi[c], want, rtol=1e-10, atol=1e-10 * np.abs(want).max())
+
+
 def test_forecast_at_grid_points_and_between_them() -> None:
     y = _ar2(3000, 4)
     p = ArPredictor(1.0, ArConfig(order=2, fit_rate_hz=1.0))

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg import blas, cho_factor, cho_solve
+from scipy.signal import lfilter
 
 from wave_predictor.base import GridInterpolator, Predictor, PredictorError, RingBuffer
 from wave_predictor.shrink import ShrinkSettings
@@ -164,19 +165,27 @@ def ar_grid(sample_dt_s: float, cfg: ArConfig) -> tuple[int, int]:
 def forecast_matrix(a: np.ndarray, n_steps: int) -> np.ndarray:
     """Iterated AR forecasts as a linear map of the regressor (newest first).
 
-    Row recursion: with G_{-j} = e_{j-1} (the j-th newest regressor entry, j = 1..p),
-    ``G_k = Σ_j a_j G_{k−j}`` for k = 0..K−1, so ``ŷ_{n+k+1} = G_k @ φ_n``.
+    ``ŷ_{n+k} = F[k−1] @ φ_n`` (φ_n = [y_n, y_{n−1}, ..., y_{n−p+1}]) for k = 1..K, the AR
+    recursion run on its own outputs. In closed form ``F[k−1, l−1] = Σ_{i=0}^{k−1} ψ_i a_{k−1−i+l}``
+    (a_j = 0 for j > p), ψ the AR's impulse response (ψ_0 = 1, ψ_i = Σ_j a_j ψ_{i−j}): F = L H
+    with L the (K, K) lower-triangular Toeplitz matrix of ψ and H the (K, p) Hankel matrix
+    H[r, l] = a_{r+l+1}; one batched matmul, O(K²p), instead of K sequential (p, p) steps
+    (K p² in K calls: 1.3 ms against 0.34 ms at p = 100, K = 101; 27 against 1.1 ms at p = 600).
+    ψ comes from :func:`scipy.signal.lfilter`.
 
     Args:
         a: (m, p) coefficients; n_steps: K. Returns: (m, K, p).
     """
     m, p = a.shape
-    g = np.zeros((m, p + n_steps, p))
-    g[:, :p] = np.eye(p)[::-1]  # g[:, p-j] = e_{j-1}: oldest lag first
-    a_rev = a[:, ::-1]  # a_p .. a_1 to match the oldest-first rows
-    for k in range(n_steps):
-        g[:, p + k] = np.einsum('mj,mjq->mq', a_rev, g[:, k : k + p])
-    return g[:, p:]
+    k = n_steps
+    impulse = np.zeros(k)
+    impulse[0] = 1.0
+    psi = np.stack([lfilter([1.0], np.concatenate([[1.0], -a[c]]), impulse) for c in range(m)])
+    windows = np.lib.stride_tricks.sliding_window_view
+    # L[c, i, r] = ψ_{i−r} (0 for r > i): the length-K windows of [0]*(K−1) + ψ, each reversed
+    low = windows(np.concatenate([np.zeros((m, k - 1)), psi], axis=1), k, axis=1)[:, :k, ::-1]
+    hankel = windows(np.concatenate([a, np.zeros((m, k))], axis=1), p, axis=1)[:, :k]
+    return np.matmul(low, hankel)
 
 
 def fit_ls_ar(y: np.ndarray, p: int, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -224,6 +233,7 @@ class _ArForecaster(Predictor):
         self._mu = np.zeros(m)
         self._var = np.ones(m)
         self._f: np.ndarray | None = None
+        self._grid: np.ndarray | None = None  # the grid forecasts of the current state (cache)
         self._n_seen = 0
         self._clipped = False
 
@@ -234,6 +244,7 @@ class _ArForecaster(Predictor):
         if self._m != y.size:
             self._clear(y.size)
         assert self._buf is not None
+        self._grid = None  # a new sample: the forecasts move
         miss = self._missing_steps(dt_s)
         if miss:
             assert self._y_last is not None
@@ -270,9 +281,13 @@ class _ArForecaster(Predictor):
         reg = self._buf.strided(self.order + 1, self.decimation) - self._mu  # newest first
         return reg[0], reg[1:].T
 
-    def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
-        if not self._ready:
-            return self._persistence(horizons_s)
+    def _forecast_grid(self) -> np.ndarray:
+        """(npast+K, m) the last ``n_interp_past`` grid samples and the K iterated forecasts,
+        mean removed: what every horizon is interpolated from. Computed once per state (the
+        node, the skill mixture and the shrink ask the same state at different horizons) and
+        dropped at the next sample or coefficient update."""
+        if self._grid is not None:
+            return self._grid
         assert self._buf is not None
         if self._f is None:
             self._f = forecast_matrix(self._a, self._n_steps)
@@ -284,8 +299,13 @@ class _ArForecaster(Predictor):
         lim = self.config.clip_sigma * sd
         self._clipped = bool(np.any(np.abs(fc) > lim))
         fc = np.clip(fc, -lim, lim)
-        grid = np.concatenate([past[:npast][::-1], fc], axis=0)  # (npast+K, m)
-        out = self._interp.weights(horizons_s) @ grid + self._mu
+        self._grid = np.concatenate([past[:npast][::-1], fc], axis=0)
+        return self._grid
+
+    def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
+        if not self._ready:
+            return self._persistence(horizons_s)
+        out = self._interp.weights(horizons_s) @ self._forecast_grid() + self._mu
         out[horizons_s == 0.0] = self._y_last
         return out
 
@@ -346,6 +366,7 @@ class ArPredictor(_ArForecaster):
         self._var += self._alpha * (d * d - self._var)
         self._var = np.maximum(self._var, 1e-12)
         self._f = None
+        self._grid = None
         if not (np.all(np.isfinite(self._a)) and np.all(np.isfinite(self._p))):
             self._clear(self._m)
 
@@ -468,6 +489,7 @@ class ArLsPredictor(_ArForecaster):
         if np.all(np.isfinite(a)):
             self._a = a
             self._f = None
+            self._grid = None
             self._solved = True
             self.selected_order = q
 

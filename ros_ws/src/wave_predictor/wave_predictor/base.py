@@ -94,7 +94,8 @@ class Predictor(abc.ABC):
     def predict(self, horizons_s: np.ndarray) -> np.ndarray:
         """Forecasts of ``y(t_last + h)`` for each horizon ``h`` [s]: (k,) -> (k, m)."""
         h = np.atleast_1d(np.asarray(horizons_s, dtype=float))
-        if h.ndim != 1 or not np.all(np.isfinite(h)) or np.any(h < 0.0):
+        # finite and >= 0 in two reductions (a NaN makes min() NaN, which fails the comparison)
+        if h.ndim != 1 or (h.size > 0 and not (h.min() >= 0.0 and h.max() < np.inf)):
             msg = f'{self.name}: horizons must be a 1-D array of finite values >= 0, got {horizons_s!r}'
             raise PredictorError(msg)
         if self._t_last is None:

@@ -577,6 +577,8 @@ class FftKalmanPredictor(Predictor):
         self._m = m
         self._buf: RingBuffer | None = RingBuffer(self._cap, m) if m else None
         self._freq = np.zeros((m, nh))  # Hz, 0 = unused slot
+        # per horizon set: cos/sin(2π f h), the decays and the weight interpolation (_horizon_terms)
+        self._terms: dict[bytes, tuple[np.ndarray, ...]] = {}
         self._active = np.zeros((m, nh), bool)
         self._x = np.zeros((nl, m, 2 * nh + 1))  # [c, s, rho] per level and channel
         self._k = np.zeros((nl, m, 2 * nh + 1))  # filter gains
@@ -831,6 +833,7 @@ class FftKalmanPredictor(Predictor):
             self._identified[ch] = True
             self._innov_var[ch] = 0.0
         self._freq[ch] = f_new
+        self._terms.clear()
         self._amp_fft[ch] = amp
         self._active[ch] = f_new > 0.0
         self._x[:, ch] = 0.0
@@ -841,24 +844,43 @@ class FftKalmanPredictor(Predictor):
         self._rot_dt = -1.0
         self._set_selection_rotation()
 
+    def _horizon_terms(self, horizons_s: np.ndarray) -> tuple[np.ndarray, ...]:
+        """What the forecast at a horizon set needs besides the state: cos/sin(2π f h) (m, N, k),
+        the decays g (L, k), and the weight interpolation (i0 (k,), a (k,), or none with a
+        single reference horizon). Cached per horizon set (the Path's and the shrink's are the
+        same every call) until a hand-over changes the frequencies."""
+        key = horizons_s.tobytes()
+        terms = self._terms.get(key)
+        if terms is None:
+            wh = 2.0 * np.pi * self._freq[:, :, None] * horizons_s[None, None, :]  # (m, N, k)
+            g = np.exp(-horizons_s[None, :] / self._tau[:, None])  # (L, k) decay
+            lh = np.log(np.maximum(horizons_s, 1e-6))
+            lr = np.log(self._h_sel)
+            if lr.size == 1:
+                i0 = a = np.zeros(0)
+            else:
+                pos = np.clip(np.interp(lh, lr, np.arange(lr.size)), 0.0, lr.size - 1.0)
+                i0 = np.minimum(pos.astype(int), lr.size - 2)
+                a = pos - i0
+            terms = (np.cos(wh), np.sin(wh), g, i0, a)
+            if len(self._terms) >= 8:  # a caller with ever-changing horizons: keep a few
+                self._terms.clear()
+            self._terms[key] = terms
+        return terms
+
     def _horizon_weights(self, horizons_s: np.ndarray) -> np.ndarray:
         """(L, m, k) filter weights at arbitrary horizons: linear in log h between the reference
         horizons, constant outside them."""
-        lh = np.log(np.maximum(horizons_s, 1e-6))
-        lr = np.log(self._h_sel)
-        if lr.size == 1:
+        i0, a = self._horizon_terms(horizons_s)[3:]
+        if self._h_sel.size == 1:
             return np.repeat(self._w[0][..., None], horizons_s.size, axis=-1)
-        pos = np.clip(np.interp(lh, lr, np.arange(lr.size)), 0.0, lr.size - 1.0)
-        i0 = np.minimum(pos.astype(int), lr.size - 2)
-        a = pos - i0
         return self._w[i0].transpose(1, 2, 0) * (1.0 - a) + self._w[i0 + 1].transpose(1, 2, 0) * a
 
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
         if self._m == 0 or not np.any(self._identified):
             return self._persistence(horizons_s)
-        wh = 2.0 * np.pi * self._freq[:, :, None] * horizons_s[None, None, :]  # (m, N, k)
-        g = np.exp(-horizons_s[None, :] / self._tau[:, None])  # (L, k) decay
-        yl = self._level_forecasts(np.cos(wh), np.sin(wh), g)  # (L, m, k), Eq. 24-25
+        cw, sw, g = self._horizon_terms(horizons_s)[:3]
+        yl = self._level_forecasts(cw, sw, g)  # (L, m, k), Eq. 24-25
         out = np.sum(self._horizon_weights(horizons_s) * yl, axis=0).T  # (k, m)
         if not np.all(self._identified):
             out[:, ~self._identified] = self._persistence(horizons_s)[:, ~self._identified]

@@ -66,6 +66,7 @@ class SkillMix(Predictor):
         self.members = list(members)
         self.name = name
         self.horizon_s = n_h * dt
+        self._h = np.array([self.horizon_s])  # the scoring horizon, as predict() takes it
         self._lam = math.exp(-dt / skill_memory_s)
         self._clear()
 
@@ -90,8 +91,7 @@ class SkillMix(Predictor):
                 lam = self._lam
                 self._mse = np.where(fresh, e2, lam * self._mse + (1.0 - lam) * e2)
                 self.n_scored += 1
-        h = np.array([self.horizon_s])
-        fc_h = np.stack([m.predict(h)[0] for m in self.members])  # (M, m)
+        fc_h = np.stack([m.predict(self._h)[0] for m in self.members])  # (M, m)
         self._pending.append((t_s + self.horizon_s, fc_h))
 
     @property

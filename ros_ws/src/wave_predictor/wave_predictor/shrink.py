@@ -159,8 +159,8 @@ class SkillShrink(Predictor):
         """(J, m) current shrink factor per scored horizon and channel (1 until scored)."""
         if self._c is None or self._v is None:
             return np.ones((self.grid_s.size, 1))
-        with np.errstate(divide='ignore', invalid='ignore'):
-            b = np.where(self._v > 0.0, self._c / self._v, 1.0)
+        pos = self._v > 0.0
+        b = np.where(pos, self._c / np.where(pos, self._v, 1.0), 1.0)  # no 0/0 to silence
         b = np.clip(b, 0.0, 1.0)
         b[self._n < self.shrink_config.min_scored] = 1.0
         return b
