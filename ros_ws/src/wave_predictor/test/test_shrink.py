@@ -183,3 +183,44 @@ def test_the_registry_wraps_on_request_and_checks_the_settings() -> None:
     with pytest.raises(ConfigError, match='shrink_memory_s'):
         make_predictor('ar', 0.02, shrink=True, shrink_memory_s=0.0)
     assert 'skill_shrink' in wrapped.stats()
+
+
+class _Switching(PersistencePredictor):
+    """Persistence that says its model changed (``model_epoch``) at sample ``at``; before it, its
+    forecasts are noise about 0 (no skill), after it the plain persistence."""
+
+    def __init__(self, at: int) -> None:
+        super().__init__(DT)
+        self.at, self.i = at, 0
+        self.rng = np.random.default_rng(7)
+
+    @property
+    def model_epoch(self) -> int:
+        return int(self.i >= self.at)
+
+    def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
+        self.i += 1
+        super()._update(t_s, y, dt_s)
+
+    def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
+        if self.i < self.at:
+            return self.rng.normal(size=(horizons_s.size, 1))
+        return super()._predict(horizons_s)
+
+
+def test_a_new_model_has_its_skill_learnt_anew() -> None:
+    """A slowly varying sinusoid: the skill-less first model earns β ≈ 0; from the sample its
+    model_epoch changes, its statistics start over (β = 1 until min_scored pairs), so the new
+    model's near-perfect forecasts are not shrunk by the old one's record."""
+    t = np.arange(4000) * DT
+    y = np.sin(2 * np.pi * t / 60.0)
+    cfg = ShrinkConfig(skill_memory_s=600.0)
+    p = SkillShrink(_Switching(at=2000), cfg)
+    j = int(np.searchsorted(p.grid_s, 1.0))  # the 1 s grid horizon
+    for i, v in enumerate(y):
+        p.update(t[i], np.array([v]))
+        if i == 1998:  # 1999 updates: the first model still
+            assert p.betas()[j, 0] < 0.2  # noise forecasts: shrunk to the mean
+        if i == 1999:  # the 2000th update: the new model
+            assert np.all(p.betas() == 1.0) and p._n.sum() == 0  # learnt anew
+    assert p.betas()[j, 0] > 0.9  # persistence of a 60 s sine 1 s ahead: skilful

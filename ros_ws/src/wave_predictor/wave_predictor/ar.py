@@ -494,6 +494,12 @@ class ArLsPredictor(_ArForecaster):
             self.selected_order = q
 
     @property
+    def model_epoch(self) -> int:
+        """Changes when the model changes in kind (here: its order), so a wrapper that learns the
+        model's skill (:class:`~wave_predictor.shrink.SkillShrink`) starts over."""
+        return self.selected_order
+
+    @property
     def n_effective(self) -> float:
         """Effective number of regression pairs under the forgetting, (Σw)²/Σw² (Kish)."""
         return self._wsum**2 / max(self._w2sum, 1e-300)

@@ -28,6 +28,10 @@ independent pairs, not every correlated one; and only while the inner predictor 
 (a warm-up fallback says nothing of the model's skill). Until a grid horizon has ``min_scored`` pairs its
 β is 1 (the inner forecast unchanged). Only past forecasts and past samples are used (causal).
 A gap (a step longer than 1.5 dt) discards the pending forecasts; a reset clears everything.
+An inner predictor whose model changes in kind (``model_epoch``, e.g. `ar_ls` growing its order)
+has its skill learnt anew from that sample on: the old model's skill says nothing of the new's
+(measured: a 600 s memory of `ar_ls`'s first small-order fits shrank its later full-order forecasts
+at 2-5 s, NRMSE 0.271 → 0.321 at 2 s on the 20 Hz league sea).
 """
 
 from __future__ import annotations
@@ -122,6 +126,7 @@ class SkillShrink(Predictor):
         self._mu: np.ndarray | None = None
         self._n_mean = 0
         self._since = 0
+        self._epoch = 0  # the inner model's model_epoch the skill statistics belong to
 
     def _update(self, t_s: float, y: np.ndarray, dt_s: float | None) -> None:
         self.inner.update(t_s, y)
@@ -134,6 +139,14 @@ class SkillShrink(Predictor):
         if dt_s is not None and dt_s > 1.5 * self.sample_dt_s:
             for q in self._pending:
                 q.clear()  # those targets may fall into the gap
+        epoch = getattr(self.inner, 'model_epoch', 0)
+        if epoch != self._epoch:  # a new model: its skill is learnt from now on
+            self._epoch = epoch
+            for q in self._pending:
+                q.clear()
+            self._c[:] = 0.0
+            self._v[:] = 0.0
+            self._n[:] = 0
         half = 0.5 * self.sample_dt_s
         lam = self._lam
         for j, q in enumerate(self._pending):
