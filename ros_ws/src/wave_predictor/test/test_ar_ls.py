@@ -136,18 +136,3 @@ def test_a_short_record_is_better_forecast_with_the_order_it_supports(seed: int)
                 err.append(p.predict(np.array([0.25]))[0, 0] - x[k + 5])
         score[ppl] = float(np.sqrt(np.mean(np.square(err))) / x.std())
     assert score[10.0] < score[0.0], score
-
-
-def test_forecasts_move_with_an_offset_of_the_data() -> None:
-    """Translation equivariance of the exactly centred fit: the record + 50 m forecasts the record's
-    forecasts + 50 m (relative 1e-9 of the signal: the sums are kept on data shifted by a fixed
-    reference, so a large offset costs no precision)."""
-    t, x = _sea(5, 4.0, 600.0)
-    hs = np.array([0.25, 1.0, 3.0])
-    out = []
-    for off in (0.0, 50.0):
-        p = ArLsPredictor(0.25, ArLsConfig(shrink=False))
-        for tk, v in zip(t, x + off):
-            p.update(tk, np.array([v]))
-        out.append(p.predict(hs)[:, 0] - off)
-    np.testing.assert_allclose(out[1], out[0], rtol=0, atol=1e-9 * x.std())

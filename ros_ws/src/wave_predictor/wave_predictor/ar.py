@@ -391,11 +391,8 @@ class ArLsPredictor(_ArForecaster):
     λ⁻ⁿ on the newest term, renormalised now and then, so R is never rescaled per step), and
     every ``refit_period_s`` the coefficients are solved from them by Cholesky, ``(R + εI) a =
     r`` (ε = ``ridge_rel`` · mean diagonal). Causal and streaming: the fit at t uses samples up to t
-    only. The pairs are accumulated on the data shifted by a fixed reference (the history's mean
-    at the first step), with the weighted sums of φ and y beside them, and each solve centres the
-    equations exactly on their own weighted mean (:meth:`_centred`); that mean is the forecasts'
-    too. (Centring each pair on the running mean as it was then left the causal fit 0.4-1.4 %
-    behind a frozen batch fit at 1 Hz.) The order grows with the data: each refit
+    only. The mean and variance are the plain ones of the samples so far until ``memory_s`` of
+    them have come, then exponential with that memory. The order grows with the data: each refit
     uses the largest of p, p/2, p/4, ... lags with ``pairs_per_lag`` (10) regression pairs per
     lag, so a short record gets a model it can support (:meth:`_solve`).
     """
@@ -414,9 +411,6 @@ class ArLsPredictor(_ArForecaster):
         p = self.order
         self._rmat = [np.zeros((p, p), order='F') for _ in range(m)]
         self._rvec = np.zeros((m, p))
-        self._sx = np.zeros((m, p))  # Σ w·φ and Σ w·target (data shifted by _ref): the mean
-        self._sy = np.zeros(m)  # is taken out exactly at each solve (_centred)
-        self._ref: np.ndarray | None = None  # fixed shift: the history's mean at the first step
         self._wsum = 0.0  # Σ w and Σ w² (the effective number of pairs, Kish)
         self._w2sum = 0.0
         self._w = 1.0  # weight of the newest term, relative to the oldest kept scale
@@ -430,19 +424,11 @@ class ArLsPredictor(_ArForecaster):
         step = self._grid_step(y, dt_s, self._n_ls == 0)
         if step is None:
             return
-        if self._ref is None:
-            self._ref = self._mu.copy()  # the history's mean (_grid_step's start)
-        assert self._buf is not None
-        # the pair on the data shifted by the fixed _ref (not by the running mean: pairs centred
-        # on a mean that moved as it was learnt would disagree; 1-1.5 % of NRMSE at 1 Hz)
-        reg = self._buf.strided(self.order + 1, self.decimation) - self._ref
-        target, phi = reg[0], reg[1:].T
+        target, phi = step
         self._w /= self._lam
         for c in range(self._m):
             self._rmat[c] = _syr(self._w, phi[c], self._rmat[c])
         self._rvec += self._w * phi * target[:, None]
-        self._sx += self._w * phi
-        self._sy += self._w * target
         self._wsum += self._w
         self._w2sum += self._w * self._w
         self._n_ls += 1
@@ -450,16 +436,14 @@ class ArLsPredictor(_ArForecaster):
             for c in range(self._m):
                 self._rmat[c] /= self._w
             self._rvec /= self._w
-            self._sx /= self._w
-            self._sy /= self._w
             self._wsum /= self._w
             self._w2sum /= self._w * self._w
             self._w = 1.0
-        # the mean is the weighted mean of the targets (the equations' own); the variance (for
-        # the forecast clip) the plain one until the memory is full, then exponential
-        self._mu = self._ref + self._sy / self._wsum
+        # the plain mean and variance of what came until the memory is full, then exponential
+        # (a mean frozen at the first few samples would bias every regressor after them)
         alpha = max(1.0 / (self._n_ls + self._cap), self._alpha)
         d = y - self._mu
+        self._mu += alpha * d
         self._var = np.maximum(self._var + alpha * (d * d - self._var), 1e-12)
         self._since_fit += 1
         ppl: float = self.config.pairs_per_lag  # type: ignore[attr-defined]
@@ -495,11 +479,11 @@ class ArLsPredictor(_ArForecaster):
         )
         a = np.zeros_like(self._a)
         for c in range(self._m):
-            rm, rv = self._centred(c, q)
+            rm = self._rmat[c][:q, :q]
             ridge = cfg.ridge_rel * float(np.trace(rm)) / max(1, q) + 1e-300
             try:
                 factor = cho_factor(rm + ridge * np.eye(q), lower=False, check_finite=False)
-                a[c, :q] = cho_solve(factor, rv, check_finite=False)
+                a[c, :q] = cho_solve(factor, self._rvec[c, :q], check_finite=False)
             except np.linalg.LinAlgError:
                 return  # not positive definite yet (a flat stretch): keep the last fit
         if np.all(np.isfinite(a)):
@@ -508,17 +492,6 @@ class ArLsPredictor(_ArForecaster):
             self._grid = None
             self._solved = True
             self.selected_order = q
-
-    def _centred(self, c: int, q: int) -> tuple[np.ndarray, np.ndarray]:
-        """Channel c's AR(q) normal equations about the weighted mean μ̂ = Σw·y / Σw:
-
-        ``Σ w (φ − μ̂)(φ − μ̂)ᵀ = R − μ̂ (s 1ᵀ + 1 sᵀ) + W μ̂² 1 1ᵀ`` and
-        ``Σ w (φ − μ̂)(y − μ̂) = r − μ̂ s`` (s = Σ w φ, W = Σ w; Σ w y = W μ̂ cancels the rest), from
-        sums on the shifted data. Only the upper triangle of the matrix is meaningful (``syr``)."""
-        mu = self._sy[c] / self._wsum
-        sx = self._sx[c, :q]
-        rm = self._rmat[c][:q, :q] - mu * (sx[:, None] + sx[None, :]) + self._wsum * mu * mu
-        return rm, self._rvec[c, :q] - mu * sx
 
     @property
     def model_epoch(self) -> int:
