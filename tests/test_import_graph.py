@@ -139,6 +139,19 @@ def test_blas_runs_one_thread_in_the_tools_and_nodes(module: str) -> None:
         "'openblas_get_num_threads64_', 'openblas_get_num_threads') if hasattr(lib, n))\n"
         'print(f())\n'
     )
+    import glob
+
+    import numpy
+
+    libs = glob.glob(
+        os.path.join(os.path.dirname(numpy.__file__), '..', 'numpy.libs', '*openblas*')
+    )
+    if not libs:
+        pytest.skip(
+            "numpy without its wheel's bundled OpenBLAS: nothing to read the thread count from"
+        )
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip('one core: OpenBLAS starts one thread anyway, so the pin cannot be seen')
     env = {k: v for k, v in os.environ.items() if k != 'OPENBLAS_NUM_THREADS'}
     out = subprocess.run(
         [sys.executable, '-c', code], env=env, capture_output=True, text=True, check=True

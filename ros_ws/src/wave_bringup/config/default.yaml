@@ -3,7 +3,7 @@
 # Copy the sections you change into your own experiment file and run: wavecomp run --config FILE
 
 run:  # How the run is executed and scored: the simulator's run settings (wave_sim.run_config,
-  duration_s: 120.0  # sim time to run after start (0 = until stopped) (allowed [0.0, 86400.0] s)
+  duration_s: 120.0  # sim time to run after start (0 = until stopped; not with a measured record) (allowed [0.0, 86400.0] s)
   seed: 1  # seed of every random generator in the run (allowed [0, 2147483647])
   mode: lockstep  # time model (DESIGN.md §5) (allowed one of 'lockstep', 'realtime')
   control_rate_hz: 50.0  # sensor and leg-command tick rate (allowed [1.0, 500.0] Hz)
@@ -226,7 +226,7 @@ predictor:  # Predictor: the settings every predictor node shares (wave_predicto
     memory_s: 1800.0  # forgetting time constant of the weighted normal equations (allowed [1.0, 1000000.0] s)
     refit_period_s: 10.0  # the normal equations are solved again this often (allowed [0.01, 3600.0] s)
     ridge_rel: 1.0e-08  # ridge added to the normal matrix, relative to its mean diagonal (allowed [0.0, 1.0])
-    pairs_per_lag: 10.0  # fit only the lags the data support: the order is the largest of p, p/2, p/4, ... (>= 2) with this many regression pairs per lag (0: always p, fitted once p pairs have come) (allowed [0.0, 10000.0])
+    pairs_per_lag: 10.0  # fit only the lags the data support: the order is the largest of p, p/2, p/4, ... (>= 2) with this many effective regression pairs per lag (0: always p, fitted once p pairs have come; 0 or >= 1). The forgetting caps the effective pairs near 2 memory_s / grid step (allowed [0.0, 10000.0])
     max_horizon_s: 5.0  # longest horizon the forecast matrix covers (allowed [0.1, 600.0] s)
     clip_sigma: 6.0  # forecasts clipped to mean ± clip_sigma·std (allowed [1.0, 1000.0])
     n_interp_past: 4  # past grid samples the interpolating spline uses (allowed [1, 64])

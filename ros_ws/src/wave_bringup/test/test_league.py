@@ -56,3 +56,14 @@ def test_summary_takes_the_worst_seed_and_flags_each_check() -> None:
         1
     ]
     assert not summary([_res(1, [0.3, 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])])[1]
+
+
+def test_summary_never_passes_a_nan_or_a_missing_score() -> None:
+    """A NaN forecast score, or a reference scored on one seed and not on another, fails."""
+    good = _res(1, [0.2, 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])
+    assert not summary([_res(1, [float('nan'), 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])])[1]
+    assert not summary([_res(1, [0.2, 0.9], [0.1, float('nan')], [0.11, 0.61], [0.3, 1.5])])[1]
+    unscored = _res(2, [0.2, 0.9], [0.1, 0.6], [0.11, 0.61], [0.3, 1.5])
+    del unscored['nrmse']['ls_ar_ref']
+    text, ok = summary([good, unscored])
+    assert not ok and 'nan MISSED' in text

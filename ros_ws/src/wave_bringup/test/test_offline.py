@@ -78,7 +78,7 @@ def test_the_bench_times_a_record_without_the_simulator(
     args = ['--record', str(f), '--rate-hz', '20', '--warmup-s', '10', '--duration-s', '20']
     rc = bench.main([*args, '--predictors', 'persistence,oracle'])
     out = capsys.readouterr().out
-    assert rc in (0, 1)
+    assert rc == (1 if 'MISSED' in out else 0)  # the exit code follows persistence's target
     assert '2 channels: heave_m, roll_deg, resampled from 10 Hz' in out
     assert '20 s timed after 10 s' in out
     assert 'left out, they need the simulator' in out and 'oracle' in out
@@ -86,3 +86,5 @@ def test_the_bench_times_a_record_without_the_simulator(
     assert rows == ['persistence']
     assert bench.main(['--predictors', 'persistence']) == 2  # no record and no simulator model
     assert '--record' in capsys.readouterr().err
+    assert bench.main([*args, '--predictors', 'oracle']) == 2  # nothing left to time
+    assert 'nothing to time' in capsys.readouterr().err

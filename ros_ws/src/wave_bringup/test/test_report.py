@@ -21,8 +21,10 @@ import numpy as np
 import pytest
 import yaml
 
+from wave_bringup.config import ExperimentConfig, config_dict
 from wave_bringup.landing import LandingLimits
 from wave_bringup.report.analysis import prediction_metrics
+from wave_bringup.report.run import run_config
 
 LAG_S = 0.08  #: lag of the synthetic controller's deck estimate [s]
 PRED_ERR = 0.05  #: synthetic prediction error std at the end of the horizon, × std(deck)
@@ -526,3 +528,14 @@ def test_nrmse_is_undefined_for_a_dof_the_deck_does_not_move_in() -> None:
     # the Path pose at 0.2 s is the 4th (exact on the grid): error 3 mm plus the interpolation of
     # the truth between 20 ms samples (< 1e-5 m), so the NRMSE is 0.003 / sd to 1 %
     assert out['nrmse']['heave'] == pytest.approx(0.003 / sd, rel=0.01)
+
+
+def test_a_past_run_on_a_record_that_is_gone_still_loads(tmp_path: Path) -> None:
+    """The record span is checked when a run starts, not when its report is built: a run whose
+    record was moved away (or is read on another machine) keeps its config."""
+    data = config_dict(ExperimentConfig())
+    data['sea']['record_csv'] = str(tmp_path / 'moved_away.csv')
+    data['ship']['mode'] = 'direct'
+    (tmp_path / 'config.yaml').write_text(yaml.safe_dump(data))
+    cfg, _resolved, notes = run_config(tmp_path)
+    assert cfg.sea.record_csv.endswith('moved_away.csv') and notes == []

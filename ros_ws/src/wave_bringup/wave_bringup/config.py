@@ -418,8 +418,12 @@ def _check_predictor_command(run: RunConfig) -> None:
         raise ExperimentError(msg)
 
 
-def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
-    """Validate a nested mapping into an :class:`ExperimentConfig` (cross-section checks too)."""
+def build_config(data: Mapping[str, Any], check_record: bool = True) -> ExperimentConfig:
+    """Validate a nested mapping into an :class:`ExperimentConfig` (cross-section checks too).
+
+    ``check_record``: check that a measured record (``sea.record_csv``) covers the run, reading
+    it; off for a past run's config (its report or replay must not need the record any more).
+    """
     cfg = from_mapping(ExperimentConfig, data)
     if cfg.run.predictor in PLUGIN_ERRORS:
         raise PluginError(f'run.predictor: {PLUGIN_ERRORS[cfg.run.predictor]}')
@@ -442,7 +446,7 @@ def build_config(data: Mapping[str, Any]) -> ExperimentConfig:
     if cfg.run.warmup_s >= cfg.run.duration_s:
         msg = f'run.warmup_s ({cfg.run.warmup_s}) must be shorter than run.duration_s ({cfg.run.duration_s})'
         raise ExperimentError(msg)
-    if cfg.sea.record_csv:
+    if cfg.sea.record_csv and check_record:
         _check_record_span(cfg)
     return cfg
 

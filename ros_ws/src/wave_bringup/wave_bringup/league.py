@@ -109,6 +109,11 @@ def table(res: dict[str, Any]) -> str:
     return '\n'.join(lines)
 
 
+def _worse(worst: dict[str, float], key: str, value: float, start: float) -> None:
+    """worst[key] = max(worst[key], value), NaN propagating (so a NaN score fails its check)."""
+    worst[key] = float(np.maximum(worst.get(key, start), value))
+
+
 def summary(results: list[dict[str, Any]]) -> tuple[str, bool]:
     """The acceptance figures per record kind and horizon, worst over the seeds; (text, all met).
 
@@ -123,46 +128,52 @@ def summary(results: list[dict[str, Any]]) -> tuple[str, bool]:
         'fft_kalman / persistence, fft_kalman NRMSE',
     ]
     ok = True
+    nan = float('nan')
     for kind, group in kinds.items():
         hs = group[0]['horizons_s']
         lines.append(f'{kind} ({len(group)} seed{"s" if len(group) > 1 else ""})')
+        # a predictor scored on some seeds of a record kind and not on others fails its checks
+        names = {k for res in group for k in res['nrmse']}
         for j, h in enumerate(hs):
             worst: dict[str, float] = {}
+
             for res in group:
                 nr = res['nrmse']
                 causal = [v[j] for k, v in nr.items() if k not in REFERENCES]
-                best = min(causal) if causal else float('nan')
+                nan_in = bool(causal) and bool(np.isnan(causal).any())
+                best = min(causal) if causal and not nan_in else nan
                 for ref in REFERENCES:
-                    if ref in nr:
-                        worst[ref] = max(
-                            worst.get(ref, -np.inf),
-                            best - nr[ref][j],
-                        )
-                        worst[ref + ' ratio'] = max(
-                            worst.get(ref + ' ratio', 0.0), best / nr[ref][j]
-                        )
-                if 'fft_kalman' in nr:
-                    fk = nr['fft_kalman'][j]
-                    worst['fk'] = max(worst.get('fk', -np.inf), fk)
-                    if 'persistence' in nr:
-                        worst['fk/p'] = max(worst.get('fk/p', 0.0), fk / nr['persistence'][j])
+                    if ref in names:
+                        r = nr[ref][j] if ref in nr else nan
+                        _worse(worst, ref, best - r, -np.inf)
+                        _worse(worst, ref + ' ratio', best / r, 0.0)
+                if 'fft_kalman' in names:
+                    fk = nr['fft_kalman'][j] if 'fft_kalman' in nr else nan
+                    _worse(worst, 'fk', fk, -np.inf)
+                    if 'persistence' in names:
+                        pers = nr['persistence'][j] if 'persistence' in nr else nan
+                        _worse(worst, 'fk/p', fk / pers, 0.0)
             cells = [f'  {h:>6.3g} s']
             if 'ls_ar_ref' in worst:
-                miss = worst['ls_ar_ref'] > TOLERANCE
+                miss = not worst['ls_ar_ref'] <= TOLERANCE
                 ok &= not miss
                 cells.append(f'{worst["ls_ar_ref ratio"]:.3f}{" MISSED" if miss else ""}')
             if 'ls_ar_ref@input' in worst:
                 cells.append(f'/ {worst["ls_ar_ref@input ratio"]:.3f}')
             if 'fk/p' in worst:
-                miss = worst['fk/p'] >= 1.0
+                miss = not worst['fk/p'] < 1.0
                 ok &= not miss
                 cells.append(f'fk/p {worst["fk/p"]:.3f}{" MISSED" if miss else ""}')
             if 'fk' in worst:
-                miss = worst['fk'] > 1.0 + TOLERANCE
+                miss = not worst['fk'] <= 1.0 + TOLERANCE
                 ok &= not miss
                 cells.append(f'fk {worst["fk"]:.3f}{" MISSED" if miss else ""}')
             lines.append('  '.join(cells))
-    lines.append(f'tolerance {TOLERANCE} NRMSE; ' + ('every check met' if ok else 'a check MISSED'))
+    lines.append(
+        f'missed: best causal more than {TOLERANCE} NRMSE above ls_ar_ref, fft_kalman not below '
+        f'persistence, fft_kalman above {1.0 + TOLERANCE}, or a score missing or NaN; '
+        + ('every check met' if ok else 'a check MISSED')
+    )
     return '\n'.join(lines), ok
 
 

@@ -136,3 +136,13 @@ def test_a_short_record_is_better_forecast_with_the_order_it_supports(seed: int)
                 err.append(p.predict(np.array([0.25]))[0, 0] - x[k + 5])
         score[ppl] = float(np.sqrt(np.mean(np.square(err))) / x.std())
     assert score[10.0] < score[0.0], score
+
+
+def test_fewer_pairs_than_lags_is_refused() -> None:
+    """pairs_per_lag in (0, 1) would fit more lags than regression pairs: refused by name."""
+    from wavecomp_common.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r'pairs_per_lag: 0\.5 .*allowed 0 \(always p\) or \[1'):
+        ArLsConfig(pairs_per_lag=0.5)
+    assert ArLsConfig(pairs_per_lag=0.0).pairs_per_lag == 0.0
+    assert ArLsConfig(pairs_per_lag=1.0).pairs_per_lag == 1.0

@@ -36,7 +36,7 @@ from scipy.signal import lfilter
 
 from wave_predictor.base import GridInterpolator, Predictor, PredictorError, RingBuffer
 from wave_predictor.shrink import ShrinkSettings
-from wavecomp_common.config import param, validate
+from wavecomp_common.config import ConfigError, param, validate
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +106,8 @@ class ArLsConfig(ShrinkSettings):
         1e4,
         '',
         'fit only the lags the data support: the order is the largest of p, p/2, p/4, ... (>= 2) '
-        'with this many regression pairs per lag (0: always p, fitted once p pairs have come)',
+        'with this many effective regression pairs per lag (0: always p, fitted once p pairs have '
+        'come; 0 or >= 1). The forgetting caps the effective pairs near 2 memory_s / grid step',
     )
     max_horizon_s: float = param(5.0, 0.1, 600.0, 's', 'longest horizon the forecast matrix covers')
     clip_sigma: float = param(6.0, 1.0, 1e3, '', 'forecasts clipped to mean ± clip_sigma·std')
@@ -114,6 +115,12 @@ class ArLsConfig(ShrinkSettings):
 
     def __post_init__(self) -> None:
         validate(self)
+        if 0.0 < self.pairs_per_lag < 1.0:
+            msg = (
+                f'pairs_per_lag: {self.pairs_per_lag!r} would fit more lags than pairs; allowed 0 '
+                f'(always p) or [1, 10000]'
+            )
+            raise ConfigError(msg)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -465,8 +472,8 @@ class ArLsPredictor(_ArForecaster):
         lags are newest first, so that block is exactly AR(q)'s), q the largest candidate order
         with ``pairs_per_lag`` effective pairs per lag ((Σw)²/Σw², Kish's effective number).
 
-        A 30 s memory on a 20-25 Hz grid is 600-750 lags: fitted on the 250 pairs of the first
-        10 s it would interpolate the noise (measured in a 140 s closed loop at Beaufort 4: heave
+        A 30 s memory on a 20-25 Hz grid is 600-750 lags: fitted on its first 750 pairs (30 s of
+        data) it interpolated the noise (measured in a 140 s closed loop at Beaufort 4: heave
         NRMSE at the lead time 0.36 with always-p, 0.11 with this rule). One-step criteria (FPE,
         BIC) were tried and pick 5-23 lags for the heave, which the lead time's six steps punish.
         """

@@ -192,6 +192,12 @@ def main(argv: list[str] | None = None, deck_model: DeckModelFactory | None = No
     except (ConfigError, EvalError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if not res:
+        print(
+            f'error: nothing to time: {", ".join(left)} need the simulator\'s model',
+            file=sys.stderr,
+        )
+        return 2
     n_h = int(round(args.horizon_s / args.path_dt_s)) + 1
     timed = (t.size / args.rate_hz - args.warmup_s) if args.record is not None else args.duration_s
     print(

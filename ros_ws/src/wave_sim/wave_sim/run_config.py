@@ -22,7 +22,11 @@ class SimRunConfig:
     """How the simulator runs: time model, rate, length, seed, scenario, lockstep timeouts."""
 
     duration_s: float = param(
-        120.0, 0.0, 86400.0, 's', 'sim time to run after start (0 = until stopped)'
+        120.0,
+        0.0,
+        86400.0,
+        's',
+        'sim time to run after start (0 = until stopped; not with a measured record)',
     )
     seed: int = param(1, 0, 2**31 - 1, '', 'seed of every random generator in the run')
     mode: str = param('lockstep', choices=('lockstep', 'realtime'), doc='time model (DESIGN.md §5)')

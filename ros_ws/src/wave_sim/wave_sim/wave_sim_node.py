@@ -88,9 +88,14 @@ class WaveSimNode(Node):
         self.model = DeckMotionModel(self.sea, self.ship, self.sim.seed)
         span = self.model.duration_s
         if span is not None and (self.sim.duration_s == 0.0 or self.sim.duration_s > span):
+            what = (
+                '0 (until stopped) would run'
+                if self.sim.duration_s == 0.0
+                else f'{self.sim.duration_s:g} s runs'
+            )
             msg = (
-                f'sim.duration_s: {self.sim.duration_s:g} s runs past the end of sea.record_csv '
-                f'({span:.1f} s of sim time from sea.record_start_s); allowed (0, {span:.1f}] s'
+                f'sim.duration_s: {what} past the end of sea.record_csv ({span:.1f} s of sim time '
+                f'from sea.record_start_s); allowed (0, {span:.1f}] s with a record'
             )
             raise SimError(msg)
         self.step_target = HeaveStep(self.sim.step_height_m, self.sim.step_time_s)

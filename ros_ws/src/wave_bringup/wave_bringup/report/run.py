@@ -89,11 +89,11 @@ def run_config(run_dir: Path) -> tuple[Any, dict[str, Any], list[str]]:
         raise ReportError(msg) from None
     resolved = dict(raw.pop('_resolved', {}) or {})
     notes: list[str] = []
-    try:
-        cfg = build_config(raw)
+    try:  # a past run: its record may be gone or moved (it was checked when the run started)
+        cfg = build_config(raw, check_record=False)
     except ConfigError as exc:
         dropped: list[str] = []
-        cfg = build_config(_known_keys(ExperimentConfig, raw, '', dropped))
+        cfg = build_config(_known_keys(ExperimentConfig, raw, '', dropped), check_record=False)
         notes.append(f'config.yaml: {exc}; ignored unknown keys: {", ".join(dropped) or "none"}')
     return cfg, resolved, notes
 
