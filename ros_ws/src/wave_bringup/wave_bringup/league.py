@@ -140,8 +140,7 @@ def summary(results: list[dict[str, Any]]) -> tuple[str, bool]:
             for res in group:
                 nr = res['nrmse']
                 causal = [v[j] for k, v in nr.items() if k not in REFERENCES]
-                nan_in = bool(causal) and bool(np.isnan(causal).any())
-                best = min(causal) if causal and not nan_in else nan
+                best = float(np.min(causal)) if causal else nan  # np.min: a NaN stays NaN
                 for ref in REFERENCES:
                     if ref in names:
                         r = nr[ref][j] if ref in nr else nan

@@ -412,6 +412,14 @@ class ArLsPredictor(_ArForecaster):
         self._lam = float(np.exp(-self.step_s / cfg.memory_s))
         self._alpha = 1.0 - self._lam
         self._refit_steps = max(1, int(round(cfg.refit_period_s / self.step_s)))
+        #: orders the fit may use, largest first: p, p/2, p/4, ... down to 2 lags (p alone with
+        #: ``pairs_per_lag`` 0)
+        self.candidate_orders = [self.order]
+        while cfg.pairs_per_lag > 0.0 and self.candidate_orders[-1] // 2 >= 2:
+            self.candidate_orders.append(self.candidate_orders[-1] // 2)
+        # regression pairs before the first solve: enough for the smallest order (p without growth)
+        ppl = cfg.pairs_per_lag
+        self._first_fit = int(np.ceil(ppl * self.candidate_orders[-1])) if ppl > 0.0 else self.order
 
     def _clear(self, m: int) -> None:
         super()._clear(m)
@@ -453,19 +461,10 @@ class ArLsPredictor(_ArForecaster):
         self._mu += alpha * d
         self._var = np.maximum(self._var + alpha * (d * d - self._var), 1e-12)
         self._since_fit += 1
-        ppl: float = self.config.pairs_per_lag  # type: ignore[attr-defined]
-        first = int(np.ceil(ppl * self.candidate_orders[-1])) if ppl > 0.0 else self.order
-        if self._n_ls >= first and (not self._solved or self._since_fit >= self._refit_steps):
+        if self._n_ls >= self._first_fit and (
+            not self._solved or self._since_fit >= self._refit_steps
+        ):
             self._solve()
-
-    @property
-    def candidate_orders(self) -> list[int]:
-        """Orders the fit may use, largest first: p, p/2, p/4, ... down to 2 lags (p alone with
-        ``pairs_per_lag`` 0)."""
-        out = [self.order]
-        while self.config.pairs_per_lag > 0.0 and out[-1] // 2 >= 2:  # type: ignore[attr-defined]
-            out.append(out[-1] // 2)
-        return out
 
     def _solve(self) -> None:
         """Refit every channel: AR(q) from the leading q × q block of the normal equations (the

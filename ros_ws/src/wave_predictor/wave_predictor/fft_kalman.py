@@ -868,20 +868,19 @@ class FftKalmanPredictor(Predictor):
             self._terms[key] = terms
         return terms
 
-    def _horizon_weights(self, horizons_s: np.ndarray) -> np.ndarray:
-        """(L, m, k) filter weights at arbitrary horizons: linear in log h between the reference
-        horizons, constant outside them."""
-        i0, a = self._horizon_terms(horizons_s)[3:]
+    def _horizon_weights(self, i0: np.ndarray, a: np.ndarray, k: int) -> np.ndarray:
+        """(L, m, k) filter weights at k horizons: linear in log h between the reference
+        horizons, constant outside them (i0, a from :meth:`_horizon_terms`)."""
         if self._h_sel.size == 1:
-            return np.repeat(self._w[0][..., None], horizons_s.size, axis=-1)
+            return np.repeat(self._w[0][..., None], k, axis=-1)
         return self._w[i0].transpose(1, 2, 0) * (1.0 - a) + self._w[i0 + 1].transpose(1, 2, 0) * a
 
     def _predict(self, horizons_s: np.ndarray) -> np.ndarray:
         if self._m == 0 or not np.any(self._identified):
             return self._persistence(horizons_s)
-        cw, sw, g = self._horizon_terms(horizons_s)[:3]
+        cw, sw, g, i0, a = self._horizon_terms(horizons_s)
         yl = self._level_forecasts(cw, sw, g)  # (L, m, k), Eq. 24-25
-        out = np.sum(self._horizon_weights(horizons_s) * yl, axis=0).T  # (k, m)
+        out = np.sum(self._horizon_weights(i0, a, horizons_s.size) * yl, axis=0).T  # (k, m)
         if not np.all(self._identified):
             out[:, ~self._identified] = self._persistence(horizons_s)[:, ~self._identified]
         return out

@@ -136,14 +136,12 @@ class SkillShrink(Predictor):
             self._c = np.zeros((self.grid_s.size, y.size))
             self._v = np.zeros((self.grid_s.size, y.size))
         assert self._c is not None and self._v is not None
-        if dt_s is not None and dt_s > 1.5 * self.sample_dt_s:
-            for q in self._pending:
-                q.clear()  # those targets may fall into the gap
         epoch = getattr(self.inner, 'model_epoch', 0)
+        if (dt_s is not None and dt_s > 1.5 * self.sample_dt_s) or epoch != self._epoch:
+            for q in self._pending:
+                q.clear()  # targets that may fall into the gap, or the old model's forecasts
         if epoch != self._epoch:  # a new model: its skill is learnt from now on
             self._epoch = epoch
-            for q in self._pending:
-                q.clear()
             self._c[:] = 0.0
             self._v[:] = 0.0
             self._n[:] = 0
